@@ -1,0 +1,30 @@
+# Quick start: `make demo` and `make test` on a fresh machine (Python >= 3.11, pip, gcc).
+PYTHON ?= python3
+VENV   ?= .venv
+PY      = $(VENV)/bin/python
+STAMP   = $(VENV)/.installed
+
+.PHONY: venv test demo bench examples clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e ".[test,codegen]"
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+test: $(STAMP)
+	MPLBACKEND=Agg $(PY) -m pytest
+
+demo: $(STAMP)
+	MPLBACKEND=Agg $(PY) examples/demo.py
+
+examples: $(STAMP)
+	for f in examples/*.py; do MPLBACKEND=Agg $(PY) $$f || exit 1; done
+
+bench: $(STAMP)
+	MPLBACKEND=Agg $(PY) benchmarks/run_all.py
+
+clean:
+	rm -rf $(VENV) build *.egg-info out

@@ -1,0 +1,23 @@
+"""Simscape/Modelica-like components with across/through ports, mapped onto bond graphs.
+
+Sign convention: through variables are positive *into* a component at a port.
+"""
+
+from . import electrical, rotational, translational
+from .base import BuildContext, Component, Domain, Model, Port, Subsystem
+from .electrical import Capacitor, CurrentSource, Ground, Inductor, Resistor, VoltageSource
+from .electromechanical import EMF, DCMotor, IdealGear, LeadScrew
+from .sensors import (AngleSensor, CurrentSensor, ForceSensor, PositionSensor, PotentialSensor,
+                      RelativeAngleSensor, RelativePositionSensor, RelativeSpeedSensor,
+                      RelativeVelocitySensor, SpeedSensor, TorqueSensor, VelocitySensor,
+                      VoltageSensor)
+
+__all__ = [
+    "BuildContext", "Component", "Domain", "Model", "Port", "Subsystem",
+    "electrical", "rotational", "translational",
+    "Capacitor", "CurrentSource", "Ground", "Inductor", "Resistor", "VoltageSource",
+    "EMF", "DCMotor", "IdealGear", "LeadScrew",
+    "AngleSensor", "CurrentSensor", "ForceSensor", "PositionSensor", "PotentialSensor",
+    "RelativeAngleSensor", "RelativePositionSensor", "RelativeSpeedSensor",
+    "RelativeVelocitySensor", "SpeedSensor", "TorqueSensor", "VelocitySensor", "VoltageSensor",
+]

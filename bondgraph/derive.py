@@ -1,0 +1,355 @@
+"""From a causal bond graph to an explicit, reduced ODE.
+
+Every bond ``k`` has an effort ``e_k`` and a flow ``f_k``. With causality assigned, each element
+contributes explicit assignments (``variable := expression``) and each integral-causality storage
+element a state equation. The assignments are sorted by their dependency graph; a strongly
+connected component of it is an algebraic loop, solved as a (small) linear system. Dependent
+storage (derivative causality) is first represented by a placeholder ``z`` for its output; once the
+state derivatives are known as functions of ``z``, the placeholders are solved from
+``z = I * d/dt f(x)`` (a small linear system), which yields the reflected inertias exactly.
+
+All numbers are parameters (symbols), so no floating-point round-off ever enters the derivation.
+Every step is local to the elements involved: the cost grows linearly with the model size.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import networkx as nx
+import sympy
+from sympy.solvers.solveset import NonlinearError
+
+from .causality import Causality, StorageCausality
+from .elements import GY, TF, C, De, Df, Element, I, Junction, R, Se, Sf, StorageState, ZeroJunction
+from .errors import AlgebraicLoopError, DerivativeCausalityError, ModelError
+from .graph import Bond
+from .symbols import Input, Output, Parameter, StateVar, real_symbol
+
+__all__ = ["derive"]
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .odesystem import ODESystem
+
+
+@dataclass
+class _Work:
+    assign: dict[sympy.Symbol, sympy.Expr]
+    owner: dict[sympy.Symbol, Element]
+
+
+def _sign_in(b: Bond, el: Element) -> int:
+    return 1 if b.head.element is el else -1
+
+
+def _solve_linear_block(eqs: list[sympy.Expr], unknowns: list[sympy.Symbol], what: str,
+                        err: type[Exception]) -> dict[sympy.Symbol, sympy.Expr]:
+    try:
+        A, b = sympy.linear_eq_to_matrix(eqs, unknowns)
+    except NonlinearError:
+        raise err(f"{what} is nonlinear in its unknowns and has no closed-form solution; "
+                  "give the resistor law in the other form (effort_law/flow_law) or break the "
+                  "loop with a small storage element") from None
+    if len(unknowns) == 1:
+        a = sympy.cancel(A[0, 0])
+        if a == 0:
+            raise err(f"{what} is singular (its coefficient vanishes identically)")
+        return {unknowns[0]: b[0] / a}
+    det = sympy.cancel(A.det(method="berkowitz"))
+    if det == 0:
+        raise err(f"{what} is singular (determinant zero)")
+    sol = A.LUsolve(b)
+    return {u: sympy.together(s) for u, s in zip(unknowns, sol)}
+
+
+def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
+    """Derive the explicit ODE ``dx/dt = f(x, u, p)``, ``y = g(x, u, p)`` of a causal bond graph.
+
+    Raises
+    ------
+    DerivativeCausalityError
+        If dependent storage would need an input's derivative or has a nonlinear law.
+    AlgebraicLoopError
+        If an algebraic loop is nonlinear or singular.
+    ModelError
+        If an expression uses a symbol that is neither a parameter nor an input of the model.
+    """
+    from .odesystem import ODESystem
+
+    topo = causality.topology
+    nb = len(topo.bonds)
+    E = [sympy.Dummy(f"e{k}", real=True) for k in range(nb)]
+    F = [sympy.Dummy(f"f{k}", real=True) for k in range(nb)]
+    w = _Work({}, {})
+
+    def put(var: sympy.Symbol, expr: sympy.Expr, el: Element) -> None:
+        if var in w.assign:  # pragma: no cover - guaranteed by causality
+            raise ModelError(f"internal: variable of {el.name!r} assigned twice")
+        w.assign[var] = expr
+        w.owner[var] = el
+
+    # ------------------------------------------------------------- parameters and inputs
+    params: dict[str, Parameter] = {}
+    inputs: dict[str, Input] = {}
+    for el in topo.elements:
+        for p in el.parameters:
+            q = params.setdefault(p.name, p)
+            if q is not p and q.value != p.value:
+                raise ModelError(f"two different parameters are named {p.name!r} "
+                                 f"(values {q.value} and {p.value}); rename one")
+        for u in el.inputs:
+            inputs.setdefault(u.name, u)
+    known = {p.symbol for p in params.values()} | {u.symbol for u in inputs.values()}
+    for el in topo.elements:
+        for ex in el.expressions():
+            extra = ex.free_symbols - known - {getattr(el, "arg", None)}
+            if extra:
+                names = ", ".join(sorted(str(s) for s in extra))
+                raise ModelError(
+                    f"element {el.name!r} uses {names}, which is neither one of its parameters "
+                    "nor an input; pass the Parameter objects it uses (uses=...) or the Input"
+                )
+
+    # ------------------------------------------------------------- element assignments
+    states: list[StateVar] = []
+    xdot: dict[sympy.Symbol, sympy.Expr] = {}
+    z_of: dict[Element, sympy.Symbol] = {}
+    deriv_input: dict[Element, sympy.Expr] = {}
+    outputs: list[tuple[str, sympy.Expr, str]] = []
+    storage_c = dict(causality.storage)
+    sets = causality.sets_effort
+
+    for el in topo.elements:
+        bonds = topo.bonds_of(el)
+        if isinstance(el, Se):
+            put(E[bonds[0].index], el.expr, el)
+        elif isinstance(el, Sf):
+            put(F[bonds[0].index], el.expr, el)
+        elif isinstance(el, (De, Df)):
+            b = bonds[0]
+            if isinstance(el, De):
+                put(F[b.index], sympy.Integer(0), el)
+                sig: sympy.Expr = E[b.index]
+            else:
+                put(E[b.index], sympy.Integer(0), el)
+                sig = _sign_in(b, el) * F[b.index]
+            sig = sympy.Float(el.gain) * sig if el.gain != 1.0 else sig
+            if el.integrate:
+                x = real_symbol(el.output)
+                states.append(StateVar(el.output, x, el.start, el.unit, el.name))
+                xdot[x] = sig
+                outputs.append((el.output, x, el.unit))
+            else:
+                outputs.append((el.output, sig, el.unit))
+        elif isinstance(el, R):
+            b = bonds[0]
+            s = _sign_in(b, el)
+            if sets(b, el):  # R imposes effort: e = phi(f)
+                law = el.e_of_f if el.e_of_f is not None else _invert(el, el.f_of_e, "effort")
+                put(E[b.index], law.xreplace({el.arg: s * F[b.index]}), el)
+            else:
+                law = el.f_of_e if el.f_of_e is not None else _invert(el, el.e_of_f, "flow")
+                put(F[b.index], s * law.xreplace({el.arg: E[b.index]}), el)
+        elif isinstance(el, (C, I)):
+            b = bonds[0]
+            s = _sign_in(b, el)
+            is_c = isinstance(el, C)
+            own, other = (E, F) if is_c else (F, E)  # integral: C sets e, I sets f
+            if storage_c[el] is StorageCausality.INTEGRAL:
+                x = real_symbol(el.state_name)
+                states.append(StateVar(el.state_name, x, el.start, el.state_unit, el.name))
+                if el.state is StorageState.ENERGY:
+                    co = el.e_of_q.xreplace({el.arg: x})
+                    rate = other[b.index] * (s if is_c else 1)
+                else:  # co-energy state: linear only, d(co)/dt = rate / k
+                    co = x
+                    rate = other[b.index] * (s if is_c else 1) / el.linear_c
+                put(own[b.index], co * (1 if is_c else s), el)
+                xdot[x] = rate
+            else:
+                if el.linear_c is None:
+                    raise DerivativeCausalityError(
+                        f"{type(el).__name__} {el.name!r} is in derivative causality (dependent "
+                        "storage) and has a nonlinear law, which cannot be reduced; give it a "
+                        "linear law or add compliance so that it keeps integral causality"
+                    )
+                z = sympy.Dummy(f"z_{el.name}", real=True)
+                z_of[el] = z
+                # C: receives e, outputs f = s*z ; I: receives f, outputs e = z
+                if is_c:
+                    put(F[b.index], s * z, el)
+                    deriv_input[el] = E[b.index]
+                else:
+                    put(E[b.index], z, el)
+                    deriv_input[el] = s * F[b.index]
+        elif isinstance(el, TF):
+            b1, b2 = topo.bond_at(el, 0), topo.bond_at(el, 1)
+            s1 = _sign_in(b1, el)
+            t2 = -_sign_in(b2, el)
+            if sets(b1, el):  # TF receives f1: f2 = n f1, e1 = n e2 / eta
+                put(F[b2.index], t2 * el.n * s1 * F[b1.index], el)
+                put(E[b1.index], el.n * E[b2.index] / el.eta, el)
+            else:             # TF receives e1: e2 = eta e1 / n, f1 = f2 / n
+                put(E[b2.index], el.eta * E[b1.index] / el.n, el)
+                put(F[b1.index], s1 * t2 * F[b2.index] / el.n, el)
+        elif isinstance(el, GY):
+            b1, b2 = topo.bond_at(el, 0), topo.bond_at(el, 1)
+            s1 = _sign_in(b1, el)
+            t2 = -_sign_in(b2, el)
+            if sets(b1, el):  # GY receives both flows
+                put(E[b1.index], el.r * t2 * F[b2.index], el)
+                put(E[b2.index], el.r * s1 * F[b1.index], el)
+            else:             # GY receives both efforts
+                put(F[b2.index], t2 * E[b1.index] / el.r, el)
+                put(F[b1.index], s1 * E[b2.index] / el.r, el)
+        elif isinstance(el, Junction):
+            zero = isinstance(el, ZeroJunction)
+            strong = None
+            for b in bonds:
+                by_j = sets(b, el)
+                if by_j != zero:
+                    strong = b
+                    break
+            assert strong is not None
+            common, summed = (E, F) if zero else (F, E)
+            for b in bonds:
+                if b is not strong:
+                    put(common[b.index], common[strong.index], el)
+            total = sympy.Add(*[_sign_in(b, el) * summed[b.index] for b in bonds if b is not strong])
+            put(summed[strong.index], -_sign_in(strong, el) * total, el)
+        else:  # pragma: no cover
+            raise ModelError(f"element {el.name!r} of type {type(el).__name__} is not supported")
+
+    # ------------------------------------------------------------- sort and substitute
+    zs = set(z_of.values())
+    sol = _resolve(w, f"bond graph {name!r}")
+    xd = {x: ex.xreplace(_sub(ex, sol)) for x, ex in xdot.items()}
+    outs = [(n, ex.xreplace(_sub(ex, sol)), u) for n, ex, u in outputs]
+
+    # ------------------------------------------------------------- dependent storage
+    if z_of:
+        state_syms = [s.symbol for s in states]
+        u_syms = [u.symbol for u in inputs.values()]
+        zeqs: dict[sympy.Symbol, sympy.Expr] = {}
+        for el, z in z_of.items():
+            g = deriv_input[el].xreplace(_sub(deriv_input[el], sol))
+            if g.free_symbols & zs:
+                raise DerivativeCausalityError(
+                    f"{type(el).__name__} {el.name!r} is dependent storage whose input depends on "
+                    "other dependent storage through a resistor; this structure is not supported")
+            for u in u_syms:
+                if g.has(u):
+                    raise DerivativeCausalityError(
+                        f"{type(el).__name__} {el.name!r} is forced into derivative causality by "
+                        f"the input {u}: its {'effort' if isinstance(el, C) else 'flow'} would be "
+                        "the time derivative of that input. This is ill-posed (e.g. a current "
+                        "source in series with an inductor, a velocity source on a mass); add a "
+                        "resistance or compliance between them")
+            dg = sympy.Integer(0)
+            for x in state_syms:
+                if g.has(x):
+                    dg += sympy.diff(g, x) * xd[x]
+            zeqs[z] = el.linear_c * dg
+        zsol = _solve_z(zeqs, z_of)
+        # the reduced equations are small rational expressions: cancel them into one fraction
+        # so that the reflected inertia (J + m*p**2/eta ...) appears as a single denominator
+        xd = {x: _tidy(ex.xreplace(zsol)) if ex.free_symbols & zs else ex for x, ex in xd.items()}
+        outs = [(n, _tidy(ex.xreplace(zsol)) if ex.free_symbols & zs else ex, u)
+                for n, ex, u in outs]
+
+    allowed = {s.symbol for s in states} | known
+    for x, ex in xd.items():
+        bad = ex.free_symbols - allowed
+        if bad:  # pragma: no cover - internal consistency
+            raise ModelError(f"internal: state equation of {x} still contains {bad}")
+    return ODESystem(
+        name=name,
+        states=tuple(states),
+        inputs=tuple(inputs.values()),
+        parameters=tuple(params.values()),
+        rhs=tuple(xd[s.symbol] for s in states),
+        outputs=tuple(Output(n, ex, u) for n, ex, u in outs),
+        causality=causality,
+    )
+
+
+def _tidy(expr: sympy.Expr) -> sympy.Expr:
+    """Combine into one cancelled fraction (cheap for the small blocks handled here)."""
+    num, den = sympy.fraction(sympy.cancel(sympy.together(expr)))
+    return num / den
+
+
+def _invert(el: R, law: sympy.Expr | None, want: str) -> sympy.Expr:
+    if law is None:  # pragma: no cover - R validates that one law exists
+        raise ModelError(f"R {el.name!r} has no law")
+    y = sympy.Dummy("y", real=True)
+    try:
+        sols = sympy.solve(sympy.Eq(law, y), el.arg)
+    except (NotImplementedError, ValueError, TypeError):
+        sols = []
+    if len(sols) != 1:
+        given = "effort_law" if want == "flow" else "flow_law"
+        raise AlgebraicLoopError(
+            f"R {el.name!r} is forced into {'conductance' if want == 'flow' else 'resistance'} "
+            f"causality (its {'effort' if want == 'flow' else 'flow'} is imposed), but only its "
+            f"{'effort' if want == 'flow' else 'flow'} law was given and it has no unique "
+            f"closed-form inverse; give {given.replace('effort', 'flow') if want == 'flow' else 'effort_law'}"
+            f"=... as well"
+        )
+    return sols[0].xreplace({y: el.arg})
+
+
+def _sub(expr: sympy.Expr, sol: dict[sympy.Symbol, sympy.Expr]) -> dict[sympy.Symbol, sympy.Expr]:
+    return {s: sol[s] for s in expr.free_symbols if s in sol}
+
+
+def _resolve(w: _Work, what: str) -> dict[sympy.Symbol, sympy.Expr]:
+    """Express every assigned variable in states, inputs, parameters and placeholders."""
+    assign = w.assign
+    G = nx.DiGraph()
+    G.add_nodes_from(assign)
+    for v, ex in assign.items():
+        for d in ex.free_symbols:
+            if d in assign:
+                G.add_edge(d, v)
+    sol: dict[sympy.Symbol, sympy.Expr] = {}
+    cond = nx.condensation(G)
+    members = cond.graph["mapping"]
+    groups: dict[int, list[sympy.Symbol]] = {}
+    for v, c in members.items():
+        groups.setdefault(c, []).append(v)
+    for c in nx.topological_sort(cond):
+        vs = groups[c]
+        if len(vs) == 1 and not G.has_edge(vs[0], vs[0]):
+            v = vs[0]
+            ex = assign[v]
+            sol[v] = ex.xreplace(_sub(ex, sol))
+            continue
+        eqs = [v - assign[v].xreplace(_sub(assign[v], sol)) for v in vs]
+        elements = sorted({w.owner[v].name for v in vs if not isinstance(w.owner[v], Junction)})
+        loop = f"the algebraic loop through {', '.join(repr(n) for n in elements) or 'junctions'}"
+        sol.update(_solve_linear_block(eqs, vs, loop, AlgebraicLoopError))
+    return sol
+
+
+def _solve_z(zeqs: dict[sympy.Symbol, sympy.Expr], z_of: dict[Element, sympy.Symbol]
+             ) -> dict[sympy.Symbol, sympy.Expr]:
+    """Solve the placeholders of dependent storage, block by block."""
+    names = {z: el.name for el, z in z_of.items()}
+    G = nx.DiGraph()
+    G.add_nodes_from(zeqs)
+    for z, ex in zeqs.items():
+        for d in ex.free_symbols & set(zeqs):
+            G.add_edge(d, z)
+    cond = nx.condensation(G)
+    groups: dict[int, list[sympy.Symbol]] = {}
+    for v, c in cond.graph["mapping"].items():
+        groups.setdefault(c, []).append(v)
+    sol: dict[sympy.Symbol, sympy.Expr] = {}
+    for c in nx.topological_sort(cond):
+        vs = groups[c]
+        eqs = [z - zeqs[z].xreplace({k: v for k, v in sol.items()}) for z in vs]
+        what = "the dependent storage of " + ", ".join(repr(names[z]) for z in vs)
+        sol.update(_solve_linear_block(eqs, vs, what, DerivativeCausalityError))
+    return sol

@@ -1,0 +1,523 @@
+"""Bond-graph primitives: sources, storage, dissipation, two-ports and detectors.
+
+Every element is an immutable value (a frozen dataclass compared by identity). Numbers given to an
+element become :class:`~bondgraph.symbols.Parameter` objects named ``"<element>.<role>"``, so the
+derived equations stay symbolic and exact; nonlinear constitutive laws are Python callables that
+receive sympy symbols and return sympy expressions.
+
+Sign convention: a one-port element's law relates the effort ``e`` and the flow ``f`` *into* the
+element (the power ``e*f`` it absorbs). Sources set their bond's variable to their value whatever the
+bond's orientation. Two-ports take power in at port 1 and give it out at port 2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any, Callable, Mapping, Sequence
+
+import sympy
+
+from .errors import ModelError
+from .symbols import Input, Parameter, as_expr
+
+__all__ = [
+    "Element", "ElementPort", "Se", "Sf", "R", "C", "I", "TF", "GY", "MTF", "MGY",
+    "De", "Df", "ZeroJunction", "OneJunction", "Junction", "StorageState",
+]
+
+Value = float | int | Parameter | Input | sympy.Expr
+Law = Callable[..., Any]
+
+
+class StorageState(Enum):
+    """Which variable a storage element uses as its state.
+
+    ``ENERGY``: the textbook energy variable (displacement ``q`` for C, momentum ``p`` for I).
+    ``COENERGY``: the co-energy variable (effort for C, flow for I); linear elements only.
+    """
+
+    ENERGY = "energy"
+    COENERGY = "coenergy"
+
+
+@dataclass(frozen=True)
+class ElementPort:
+    """Port ``index`` (0 or 1) of a two-port element, or the single port of any other element."""
+
+    element: "Element"
+    index: int = 0
+
+    def __repr__(self) -> str:
+        return f"{self.element.name}[{self.index}]"
+
+
+def _collect(value: Any, qualified: str, unit: str, allow_input: bool,
+             params: list[Parameter], inputs: list[Input], owner: str) -> sympy.Expr:
+    """Turn an element argument into an expression, registering the parameters it makes."""
+    if isinstance(value, Parameter):
+        params.append(value)
+        return value.symbol
+    if isinstance(value, Input):
+        if not allow_input:
+            raise ModelError(
+                f"element {owner!r}: {qualified.split('.')[-1]!r} cannot be an Input; use a "
+                "modulated element (MTF, MGY) or a modulated source for signals"
+            )
+        inputs.append(value)
+        return value.symbol
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        p = Parameter(qualified, float(value), unit)
+        params.append(p)
+        return p.symbol
+    # sympy numbers are literal constants (e.g. sympy.Integer(0) for a reference), never
+    # parameters; expressions must use parameters declared with ``uses=``.
+    return as_expr(value)
+
+
+class Element:
+    """Base of all bond-graph elements. Subclasses are frozen dataclasses compared by identity."""
+
+    name: str
+    n_ports: int = 1  # 1, 2, or -1 for junctions (any number)
+    parameters: tuple[Parameter, ...]
+    inputs: tuple[Input, ...]
+
+    def port(self, index: int = 0) -> ElementPort:
+        """Return port ``index`` of this element (0 for one-ports)."""
+        if self.n_ports != -1 and not 0 <= index < self.n_ports:
+            raise ModelError(f"element {self.name!r} has no port {index}")
+        return ElementPort(self, index)
+
+    def _finish(self, params: Sequence[Parameter], inputs: Sequence[Input]) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ModelError(f"{type(self).__name__}: name must be a non-empty string")
+        for q in params:
+            if not isinstance(q, (Parameter, Input)):
+                raise ModelError(f"element {self.name!r}: uses= takes Parameter and Input "
+                                 f"objects, got {q!r}")
+        ins = [q for q in params if isinstance(q, Input)] + list(inputs)
+        object.__setattr__(self, "parameters",
+                           tuple(dict.fromkeys(q for q in params if isinstance(q, Parameter))))
+        object.__setattr__(self, "inputs", tuple(dict.fromkeys(ins)))
+
+    def expressions(self) -> tuple[sympy.Expr, ...]:
+        """All expressions of this element (to check their free symbols)."""
+        return ()
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r})"
+
+
+def _law_expr(owner: str, law: Law, arg: sympy.Symbol, pmap: Mapping[str, Parameter],
+              what: str) -> sympy.Expr:
+    try:
+        out = law(arg, **{k: p.symbol for k, p in pmap.items()})
+    except Exception as exc:  # the user's callable failed on a symbolic argument
+        raise ModelError(
+            f"element {owner!r}: the {what} law raised {type(exc).__name__}: {exc}. Laws receive "
+            "sympy symbols and must use sympy functions (sympy.tanh, not math.tanh)"
+        ) from None
+    return as_expr(out)
+
+
+def _law_params(owner: str, params: Mapping[str, Value] | None, plist: list[Parameter],
+                inputs: list[Input]) -> dict[str, Parameter]:
+    pmap: dict[str, Parameter] = {}
+    for key, val in (params or {}).items():
+        if not isinstance(key, str) or not key.isidentifier():
+            raise ModelError(f"element {owner!r}: law parameter name {key!r} is not an identifier")
+        if isinstance(val, Parameter):
+            pmap[key] = val
+        else:
+            pmap[key] = Parameter(f"{owner}.{key}", float(as_expr(val)))
+        plist.append(pmap[key])
+    return pmap
+
+
+# --------------------------------------------------------------------------------------- sources
+@dataclass(frozen=True, eq=False, repr=False)
+class Se(Element):
+    """Effort source: sets the effort of its bond to ``effort`` (a number, parameter or input).
+
+    Examples
+    --------
+    >>> V = Input("V", "V")
+    >>> src = Se("battery", V)
+    """
+
+    name: str
+    effort: Value = 0.0
+    unit: str = ""
+    uses: Sequence[Parameter | Input] = ()
+    expr: sympy.Expr = field(init=False, repr=False)
+    parameters: tuple[Parameter, ...] = field(init=False, repr=False)
+    inputs: tuple[Input, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        ps: list[Parameter] = list(self.uses)
+        us: list[Input] = []
+        object.__setattr__(self, "expr", _collect(self.effort, f"{self.name}.e", self.unit,
+                                                  True, ps, us, self.name))
+        self._finish(ps, us)
+
+    def expressions(self) -> tuple[sympy.Expr, ...]:
+        return (self.expr,)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Sf(Element):
+    """Flow source: sets the flow of its bond to ``flow`` (a number, parameter or input)."""
+
+    name: str
+    flow: Value = 0.0
+    unit: str = ""
+    uses: Sequence[Parameter | Input] = ()
+    expr: sympy.Expr = field(init=False, repr=False)
+    parameters: tuple[Parameter, ...] = field(init=False, repr=False)
+    inputs: tuple[Input, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        ps: list[Parameter] = list(self.uses)
+        us: list[Input] = []
+        object.__setattr__(self, "expr", _collect(self.flow, f"{self.name}.f", self.unit,
+                                                  True, ps, us, self.name))
+        self._finish(ps, us)
+
+    def expressions(self) -> tuple[sympy.Expr, ...]:
+        return (self.expr,)
+
+
+# --------------------------------------------------------------------------------------- R
+@dataclass(frozen=True, eq=False, repr=False)
+class R(Element):
+    """Resistive element: ``e = r * f`` or a nonlinear law.
+
+    Parameters
+    ----------
+    name : str
+        Element name.
+    r : float or Parameter, optional
+        Linear resistance [effort/flow], e.g. [Ohm] or [N*s/m].
+    effort_law : callable, optional
+        ``effort_law(f, **params) -> e`` (resistance form), e.g. a friction force of velocity.
+    flow_law : callable, optional
+        ``flow_law(e, **params) -> f`` (conductance form). Give both forms of a nonlinear law
+        when the element may be forced into either causality and the law has no closed inverse.
+    params : mapping of str to float or Parameter
+        Parameters of the laws, passed to them by keyword as sympy symbols.
+
+    Examples
+    --------
+    >>> import sympy
+    >>> fr = R("friction", effort_law=lambda v, Fc, b: Fc * sympy.tanh(v / 1e-3) + b * v,
+    ...        params={"Fc": 2.0, "b": 30.0})
+    """
+
+    name: str
+    r: Value | None = None
+    effort_law: Law | None = None
+    flow_law: Law | None = None
+    params: Mapping[str, Value] | None = None
+    unit: str = ""
+    uses: Sequence[Parameter | Input] = ()
+    arg: sympy.Symbol = field(init=False, repr=False)
+    e_of_f: sympy.Expr | None = field(init=False, repr=False)
+    f_of_e: sympy.Expr | None = field(init=False, repr=False)
+    parameters: tuple[Parameter, ...] = field(init=False, repr=False)
+    inputs: tuple[Input, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        ps: list[Parameter] = list(self.uses)
+        us: list[Input] = []
+        arg = sympy.Dummy("x", real=True)
+        object.__setattr__(self, "arg", arg)
+        if (self.r is None) == (self.effort_law is None and self.flow_law is None):
+            raise ModelError(
+                f"R {self.name!r}: give either a linear r or a nonlinear effort_law/flow_law"
+            )
+        e_of_f: sympy.Expr | None = None
+        f_of_e: sympy.Expr | None = None
+        if self.r is not None:
+            r = _collect(self.r, f"{self.name}.r", self.unit, True, ps, us, self.name)
+            e_of_f, f_of_e = r * arg, arg / r
+        else:
+            pmap = _law_params(self.name, self.params, ps, us)
+            if self.effort_law is not None:
+                e_of_f = _law_expr(self.name, self.effort_law, arg, pmap, "effort")
+            if self.flow_law is not None:
+                f_of_e = _law_expr(self.name, self.flow_law, arg, pmap, "flow")
+        object.__setattr__(self, "e_of_f", e_of_f)
+        object.__setattr__(self, "f_of_e", f_of_e)
+        self._finish(ps, us)
+
+    def expressions(self) -> tuple[sympy.Expr, ...]:
+        return tuple(x for x in (self.e_of_f, self.f_of_e) if x is not None)
+
+
+# --------------------------------------------------------------------------------------- storage
+@dataclass(frozen=True, eq=False, repr=False)
+class C(Element):
+    """Capacitive (compliance) storage: ``e = q / c`` or ``e = law(q)``, ``dq/dt = f``.
+
+    Parameters
+    ----------
+    name : str
+        Element name.
+    c : float or Parameter, optional
+        Linear capacitance / compliance [flow*time/effort], e.g. [F] or [m/N] (1/stiffness).
+    law : callable, optional
+        ``law(q, **params) -> e`` for a nonlinear element.
+    params : mapping, optional
+        Parameters of ``law``.
+    state : StorageState
+        ``ENERGY`` (state is ``q``, the default) or ``COENERGY`` (state is the effort; linear only).
+    state_name : str, optional
+        Name of the state; default ``"<name>.q"`` or ``"<name>.e"``.
+    start : float
+        Initial value of the state [its unit].
+    state_unit : str
+        Unit of the state.
+    """
+
+    name: str
+    c: Value | None = None
+    law: Law | None = None
+    params: Mapping[str, Value] | None = None
+    state: StorageState = StorageState.ENERGY
+    state_name: str | None = None
+    start: float = 0.0
+    state_unit: str = ""
+    uses: Sequence[Parameter | Input] = ()
+    arg: sympy.Symbol = field(init=False, repr=False)
+    linear_c: sympy.Expr | None = field(init=False, repr=False)
+    e_of_q: sympy.Expr = field(init=False, repr=False)
+    parameters: tuple[Parameter, ...] = field(init=False, repr=False)
+    inputs: tuple[Input, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        _storage_init(self, "c", self.c, "q", "e")
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class I(Element):
+    """Inertial storage: ``f = p / i`` or ``f = law(p)``, ``dp/dt = e``.
+
+    Parameters
+    ----------
+    name : str
+        Element name.
+    i : float or Parameter, optional
+        Linear inertance, e.g. inductance [H], mass [kg] or inertia [kg*m^2].
+    law : callable, optional
+        ``law(p, **params) -> f`` for a nonlinear element.
+    params : mapping, optional
+        Parameters of ``law``.
+    state : StorageState
+        ``ENERGY`` (state is the momentum ``p``, the default) or ``COENERGY`` (state is the flow:
+        current, velocity, angular velocity; linear only).
+    state_name : str, optional
+        Name of the state; default ``"<name>.p"`` or ``"<name>.f"``.
+    start : float
+        Initial value of the state.
+    state_unit : str
+        Unit of the state.
+    """
+
+    name: str
+    i: Value | None = None
+    law: Law | None = None
+    params: Mapping[str, Value] | None = None
+    state: StorageState = StorageState.ENERGY
+    state_name: str | None = None
+    start: float = 0.0
+    state_unit: str = ""
+    uses: Sequence[Parameter | Input] = ()
+    arg: sympy.Symbol = field(init=False, repr=False)
+    linear_c: sympy.Expr | None = field(init=False, repr=False)
+    e_of_q: sympy.Expr = field(init=False, repr=False)
+    parameters: tuple[Parameter, ...] = field(init=False, repr=False)
+    inputs: tuple[Input, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        _storage_init(self, "i", self.i, "p", "f")
+
+
+def _storage_init(el: Any, role: str, value: Any, energy: str, coenergy: str) -> None:
+    """Shared set-up of C and I: ``e_of_q`` is the co-energy variable as a law of the state."""
+    ps: list[Parameter] = list(el.uses)
+    us: list[Input] = []
+    arg = sympy.Dummy(energy, real=True)
+    object.__setattr__(el, "arg", arg)
+    if (value is None) == (el.law is None):
+        raise ModelError(f"{type(el).__name__} {el.name!r}: give either a linear {role} or a law")
+    if not isinstance(el.state, StorageState):
+        raise ModelError(f"{type(el).__name__} {el.name!r}: state must be a StorageState")
+    if value is not None:
+        k = _collect(value, f"{el.name}.{role}", "", False, ps, us, el.name)
+        object.__setattr__(el, "linear_c", k)
+        object.__setattr__(el, "e_of_q", arg / k)
+    else:
+        if el.state is StorageState.COENERGY:
+            raise ModelError(
+                f"{type(el).__name__} {el.name!r}: a nonlinear law needs the energy state "
+                f"({energy}); use state=StorageState.ENERGY"
+            )
+        pmap = _law_params(el.name, el.params, ps, us)
+        object.__setattr__(el, "linear_c", None)
+        object.__setattr__(el, "e_of_q", _law_expr(el.name, el.law, arg, pmap, "constitutive"))
+    if el.state_name is None:
+        suffix = energy if el.state is StorageState.ENERGY else coenergy
+        object.__setattr__(el, "state_name", f"{el.name}.{suffix}")
+    object.__setattr__(el, "start", float(el.start))
+    el._finish(ps, us)
+
+
+# --------------------------------------------------------------------------------------- 2-ports
+@dataclass(frozen=True, eq=False, repr=False)
+class TF(Element):
+    """Transformer: ``f2 = n * f1`` and ``e1 = n * e2 / efficiency``.
+
+    Power enters at port 1 and leaves at port 2. With ``efficiency`` below 1 the element
+    dissipates ``(1/efficiency - 1) * e2 * f2`` while driven from port 1 (a lead screw, a gear
+    with losses); ``efficiency`` may be an expression (e.g. of the power direction).
+
+    Parameters
+    ----------
+    name : str
+        Element name.
+    ratio : float, Parameter or expression
+        Modulus ``n`` [flow2/flow1].
+    efficiency : float, Parameter or expression
+        Efficiency [-], default 1 (ideal, power conserving).
+    uses : sequence of Parameter
+        Parameters appearing in expression arguments (e.g. ``lead / (2*pi)``).
+    """
+
+    name: str
+    ratio: Value = 1.0
+    efficiency: Value = 1.0
+    uses: Sequence[Parameter | Input] = ()
+    n: sympy.Expr = field(init=False, repr=False)
+    eta: sympy.Expr = field(init=False, repr=False)
+    parameters: tuple[Parameter, ...] = field(init=False, repr=False)
+    inputs: tuple[Input, ...] = field(init=False, repr=False)
+    n_ports = 2
+    modulated = False
+
+    def __post_init__(self) -> None:
+        ps: list[Parameter] = list(self.uses)
+        us: list[Input] = []
+        n = _collect(self.ratio, f"{self.name}.n", "", self.modulated, ps, us, self.name)
+        if isinstance(self.efficiency, (int, float)) and self.efficiency == 1:
+            eta: sympy.Expr = sympy.Integer(1)
+        else:
+            eta = _collect(self.efficiency, f"{self.name}.eta", "", True, ps, us, self.name)
+        object.__setattr__(self, "n", n)
+        object.__setattr__(self, "eta", eta)
+        self._finish(ps, us)
+
+    def expressions(self) -> tuple[sympy.Expr, ...]:
+        return (self.n, self.eta)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class GY(Element):
+    """Gyrator: ``e1 = r * f2`` and ``e2 = r * f1`` (a DC motor's EMF, a hydraulic piston)."""
+
+    name: str
+    ratio: Value = 1.0
+    uses: Sequence[Parameter | Input] = ()
+    r: sympy.Expr = field(init=False, repr=False)
+    parameters: tuple[Parameter, ...] = field(init=False, repr=False)
+    inputs: tuple[Input, ...] = field(init=False, repr=False)
+    n_ports = 2
+    modulated = False
+
+    def __post_init__(self) -> None:
+        ps: list[Parameter] = list(self.uses)
+        us: list[Input] = []
+        r = _collect(self.ratio, f"{self.name}.r", "", self.modulated, ps, us, self.name)
+        object.__setattr__(self, "r", r)
+        self._finish(ps, us)
+
+    def expressions(self) -> tuple[sympy.Expr, ...]:
+        return (self.r,)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class MTF(TF):
+    """Modulated transformer: the ratio may depend on inputs (``ratio=2 * theta_cmd``)."""
+
+    modulated = True
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class MGY(GY):
+    """Modulated gyrator: the ratio may depend on inputs (a field-controlled motor)."""
+
+    modulated = True
+
+
+# --------------------------------------------------------------------------------------- detectors
+@dataclass(frozen=True, eq=False, repr=False)
+class De(Element):
+    """Effort detector: draws no flow and outputs the effort (optionally its time integral)."""
+
+    name: str
+    output: str | None = None
+    integrate: bool = False
+    start: float = 0.0
+    unit: str = ""
+    gain: float = 1.0
+    parameters: tuple[Parameter, ...] = field(init=False, repr=False)
+    inputs: tuple[Input, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.output is None:
+            object.__setattr__(self, "output", self.name)
+        self._finish((), ())
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Df(Element):
+    """Flow detector: imposes no effort and outputs the flow (optionally its time integral)."""
+
+    name: str
+    output: str | None = None
+    integrate: bool = False
+    start: float = 0.0
+    unit: str = ""
+    gain: float = 1.0
+    parameters: tuple[Parameter, ...] = field(init=False, repr=False)
+    inputs: tuple[Input, ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.output is None:
+            object.__setattr__(self, "output", self.name)
+        self._finish((), ())
+
+
+# --------------------------------------------------------------------------------------- junctions
+@dataclass(frozen=True, eq=False, repr=False)
+class Junction(Element):
+    """Base of the 0- and 1-junctions (any number of bonds)."""
+
+    name: str
+    parameters: tuple[Parameter, ...] = field(init=False, repr=False)
+    inputs: tuple[Input, ...] = field(init=False, repr=False)
+    n_ports = -1
+
+    def __post_init__(self) -> None:
+        self._finish((), ())
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class ZeroJunction(Junction):
+    """0-junction: common effort, flows sum to zero (a node of a circuit)."""
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class OneJunction(Junction):
+    """1-junction: common flow, efforts sum to zero (a loop of a circuit, a rigid body)."""
+

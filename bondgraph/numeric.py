@@ -1,0 +1,142 @@
+"""Numeric functions of an :class:`~bondgraph.odesystem.ODESystem` (the numpy/Python backend).
+
+The right-hand side, outputs and Jacobian are turned into Python functions with sympy's
+``lambdify`` (with common-subexpression elimination). Two flavours:
+
+* :attr:`NumericFunctions.rhs_scalar`: arguments and results are Python lists of floats, using the
+  ``math`` module: the fastest path for a single small system stepped in real time;
+* :attr:`NumericFunctions.rhs_vector`: arguments are numpy arrays whose first axis indexes the
+  variables, so any trailing batch axis (N parameter sets or initial states) is vectorised.
+
+The generated code never depends on the names of the model's symbols (arguments are positional
+lists), so any element name is safe. Richer backends (compiled C, FMU) live in
+:mod:`bondgraph.codegen`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable, Mapping
+
+import numpy as np
+import sympy
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .odesystem import ODESystem, ParamKey
+
+__all__ = ["NumericFunctions", "numeric_functions", "BoundModel"]
+
+_MATH = [{"sign": lambda v: (v > 0) - (v < 0), "Heaviside": lambda v, h0=0.5: (
+    1.0 if v > 0 else (0.0 if v < 0 else h0))}, "math"]
+_NUMPY = [{"Heaviside": lambda v, h0=0.5: np.heaviside(v, h0)}, "numpy"]
+
+
+def _lambdify(args: tuple[Any, ...], exprs: list[sympy.Expr], modules: Any) -> Callable[..., Any]:
+    return sympy.lambdify(args, exprs, modules=modules, cse=True, docstring_limit=0)
+
+
+@dataclass(frozen=True)
+class NumericFunctions:
+    """Lambdified functions of a system, ``f(x, u, p)`` with positional argument lists.
+
+    Attributes
+    ----------
+    rhs_scalar, outputs_scalar : callable
+        ``(x: list, u: list, p: list) -> list`` of floats (math module).
+    rhs_vector, outputs_vector : callable
+        ``(x: ndarray[n, ...], u: ndarray[m, ...], p: ndarray[k, ...]) -> list`` of arrays.
+    jac_scalar : callable
+        ``(x, u, p) -> list`` of the non-zero Jacobian entries at :attr:`jac_index`.
+    """
+
+    system: "ODESystem"
+    rhs_scalar: Callable[..., list[float]]
+    rhs_vector: Callable[..., list[Any]]
+    outputs_scalar: Callable[..., list[float]]
+    outputs_vector: Callable[..., list[Any]]
+    jac_index: tuple[tuple[int, int], ...]
+    jac_scalar: Callable[..., list[float]]
+
+
+def numeric_functions(system: "ODESystem") -> NumericFunctions:
+    """Lambdify the system's right-hand side, outputs and sparse Jacobian."""
+    cache = system.__dict__.get("_numeric_functions")
+    if cache is not None:
+        return cache
+    x = list(system.state_symbols)
+    u = list(system.input_symbols)
+    p = list(system.parameter_symbols)
+    args = (x, u, p)
+    rhs = list(system.rhs)
+    outs = [o.expr for o in system.outputs]
+    jac = system.jacobian_entries("x")
+    idx = tuple(jac)
+    nf = NumericFunctions(
+        system,
+        _lambdify(args, rhs, _MATH),
+        _lambdify(args, rhs, _NUMPY),
+        _lambdify(args, outs, _MATH),
+        _lambdify(args, outs, _NUMPY),
+        idx,
+        _lambdify(args, [jac[k] for k in idx], _MATH),
+    )
+    object.__setattr__(system, "_numeric_functions", nf)  # a cache, not state
+    return nf
+
+
+@dataclass(frozen=True)
+class BoundModel:
+    """A system with its parameters fixed to numbers: fast ``f(x, u)`` for solvers and steppers.
+
+    Parameters
+    ----------
+    system : ODESystem
+        The compiled system.
+    params : mapping, optional
+        Parameter overrides (by name, object or symbol).
+
+    Examples
+    --------
+    >>> model = BoundModel(system)            # doctest: +SKIP
+    >>> dx = model.rhs(x, u)                   # doctest: +SKIP
+    """
+
+    system: "ODESystem"
+    params: "Mapping[ParamKey, float] | None" = None
+    p: np.ndarray = field(init=False, repr=False)
+    _fns: NumericFunctions = field(init=False, repr=False)
+    _plist: list[float] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        p = self.system.parameter_vector(self.params)
+        object.__setattr__(self, "p", p)
+        object.__setattr__(self, "_plist", p.tolist())
+        object.__setattr__(self, "_fns", numeric_functions(self.system))
+
+    def rhs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """``dx/dt`` at state ``x`` and input ``u``."""
+        return np.array(self._fns.rhs_scalar(x.tolist(), u.tolist(), self._plist), dtype=float)
+
+    def rhs_list(self, x: list[float], u: list[float]) -> list[float]:
+        """``dx/dt`` on plain lists (no numpy): the cheapest call for tiny systems."""
+        return self._fns.rhs_scalar(x, u, self._plist)
+
+    def outputs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Outputs ``y`` at ``(x, u)``."""
+        return np.array(self._fns.outputs_scalar(x.tolist(), u.tolist(), self._plist),
+                        dtype=float)
+
+    def outputs_batch(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Outputs for many points: ``X`` is ``(n_states, N)``, ``U`` is ``(n_inputs, N)``."""
+        n = X.shape[1]
+        vals = self._fns.outputs_vector(X, U, self.p[:, None] if self.p.size else self.p)
+        return np.array([np.broadcast_to(v, (n,)) for v in vals], dtype=float).reshape(-1, n)
+
+    def jacobian(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Dense ``df/dx`` at ``(x, u)`` (built from the sparse symbolic entries)."""
+        n = self.system.n_states
+        J = np.zeros((n, n))
+        vals = self._fns.jac_scalar(x.tolist(), u.tolist(), self._plist)
+        for (i, j), v in zip(self._fns.jac_index, vals):
+            J[i, j] = v
+        return J

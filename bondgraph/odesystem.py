@@ -1,0 +1,266 @@
+"""The compiled, immutable ODE system: ``dx/dt = f(x, u, p)``, ``y = g(x, u, p)``."""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
+
+import numpy as np
+import sympy
+
+from .errors import InputError, ModelError, ParameterError
+from .symbols import Input, Output, Parameter, StateVar, as_expr
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .causality import Causality
+    from .linear import LinearSystem, SymbolicLinearSystem
+
+__all__ = ["ODESystem", "ParamKey"]
+
+ParamKey = str | Parameter | sympy.Symbol
+
+
+def _lookup(kind: str, key: Any, names: Sequence[str], symbols: Sequence[sympy.Symbol],
+            objects: Sequence[Any], err: type[Exception]) -> int:
+    if isinstance(key, str):
+        try:
+            return list(names).index(key)
+        except ValueError:
+            pass
+        close = difflib.get_close_matches(key, names, n=3)
+        hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else (
+            f"; known: {', '.join(names[:12])}{' ...' if len(names) > 12 else ''}")
+        raise err(f"unknown {kind} {key!r}{hint}")
+    for i, (s, o) in enumerate(zip(symbols, objects)):
+        if key is o or key == s:
+            return i
+    sym = getattr(key, "symbol", key)
+    for i, s in enumerate(symbols):
+        if sym == s:
+            return i
+    raise err(f"{key!r} is not a {kind} of this system")
+
+
+@dataclass(frozen=True)
+class ODESystem:
+    """An explicit state-space model derived from a bond graph or a component model.
+
+    Attributes
+    ----------
+    name : str
+        Model name.
+    states : tuple of StateVar
+        States ``x``, named after the elements that own them.
+    inputs : tuple of Input
+        Inputs ``u``.
+    parameters : tuple of Parameter
+        Parameters ``p`` with their default values.
+    rhs : tuple of sympy.Expr
+        ``f(x, u, p)``, one expression per state.
+    outputs : tuple of Output
+        ``g(x, u, p)``: sensors and detectors.
+    causality : Causality or None
+        The causal bond graph the system was derived from (for inspection and drawing).
+    """
+
+    name: str
+    states: tuple[StateVar, ...]
+    inputs: tuple[Input, ...]
+    parameters: tuple[Parameter, ...]
+    rhs: tuple[sympy.Expr, ...]
+    outputs: tuple[Output, ...] = ()
+    causality: "Causality | None" = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if len(self.rhs) != len(self.states):
+            raise ModelError(f"system {self.name!r}: {len(self.rhs)} equations for "
+                             f"{len(self.states)} states")
+        seen: dict[str, str] = {}
+        for kind, names in (("state", self.state_names), ("input", self.input_names),
+                            ("parameter", self.parameter_names)):
+            for n in names:
+                if n in seen:
+                    raise ModelError(f"system {self.name!r}: the name {n!r} is used by a "
+                                     f"{seen[n]} and a {kind}; rename one")
+                seen[n] = kind
+        outs = [o.name for o in self.outputs]
+        dup = {n for n in outs if outs.count(n) > 1}
+        if dup:
+            raise ModelError(f"system {self.name!r}: duplicate output names {sorted(dup)}")
+
+    # ------------------------------------------------------------------ names and symbols
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.states)
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return tuple(u.name for u in self.inputs)
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(o.name for o in self.outputs)
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.parameters)
+
+    @property
+    def state_symbols(self) -> tuple[sympy.Symbol, ...]:
+        return tuple(s.symbol for s in self.states)
+
+    @property
+    def input_symbols(self) -> tuple[sympy.Symbol, ...]:
+        return tuple(u.symbol for u in self.inputs)
+
+    @property
+    def parameter_symbols(self) -> tuple[sympy.Symbol, ...]:
+        return tuple(p.symbol for p in self.parameters)
+
+    @property
+    def n_states(self) -> int:
+        return len(self.states)
+
+    @property
+    def x0(self) -> np.ndarray:
+        """Default initial state [units of each state]."""
+        return np.array([s.start for s in self.states], dtype=float)
+
+    def state_index(self, key: str | sympy.Symbol) -> int:
+        """Index of a state by name or symbol."""
+        return _lookup("state", key, self.state_names, self.state_symbols, self.states,
+                       ModelError)
+
+    def input_index(self, key: str | Input | sympy.Symbol) -> int:
+        """Index of an input by name, object or symbol."""
+        return _lookup("input", key, self.input_names, self.input_symbols, self.inputs,
+                       InputError)
+
+    def parameter_index(self, key: ParamKey) -> int:
+        """Index of a parameter by name, object or symbol."""
+        return _lookup("parameter", key, self.parameter_names, self.parameter_symbols,
+                       self.parameters, ParameterError)
+
+    def parameter(self, key: ParamKey) -> Parameter:
+        """The parameter called ``key``."""
+        return self.parameters[self.parameter_index(key)]
+
+    # ------------------------------------------------------------------ numeric vectors
+    def parameter_vector(self, overrides: Mapping[ParamKey, float] | None = None) -> np.ndarray:
+        """Parameter values in the order of :attr:`parameters`, with ``overrides`` applied."""
+        p = np.array([q.value for q in self.parameters], dtype=float)
+        for k, v in (overrides or {}).items():
+            i = self.parameter_index(k)
+            try:
+                val = float(v)
+            except (TypeError, ValueError):
+                raise ParameterError(f"parameter {self.parameters[i].name!r}: value {v!r} is "
+                                     "not a number") from None
+            if not np.isfinite(val):
+                raise ParameterError(f"parameter {self.parameters[i].name!r}: value {val} is "
+                                     "not finite")
+            p[i] = val
+        return p
+
+    def state_vector(self, x: Mapping[str, float] | Sequence[float] | np.ndarray | None = None
+                     ) -> np.ndarray:
+        """Initial state: defaults, a full sequence, or a mapping of state names to values."""
+        if x is None:
+            return self.x0
+        if isinstance(x, Mapping):
+            out = self.x0
+            for k, v in x.items():
+                out[self.state_index(k)] = float(v)
+            return out
+        arr = np.asarray(x, dtype=float).reshape(-1)
+        if arr.shape != (self.n_states,):
+            raise ModelError(f"system {self.name!r}: initial state has {arr.size} entries, "
+                             f"expected {self.n_states} ({', '.join(self.state_names)})")
+        return arr.copy()
+
+    def with_parameters(self, overrides: Mapping[ParamKey, float]) -> "ODESystem":
+        """A copy whose parameter defaults are replaced by ``overrides``."""
+        vals = self.parameter_vector(overrides)
+        return replace(self, parameters=tuple(p.with_value(v) for p, v in
+                                              zip(self.parameters, vals)))
+
+    def with_outputs(self, outputs: Mapping[str, Any]) -> "ODESystem":
+        """A copy with extra outputs ``name -> expression`` of states, inputs and parameters."""
+        allowed = set(self.state_symbols) | set(self.input_symbols) | set(self.parameter_symbols)
+        new = list(self.outputs)
+        for n, ex in outputs.items():
+            e = as_expr(ex)
+            bad = e.free_symbols - allowed
+            if bad:
+                raise ModelError(f"output {n!r} uses {sorted(map(str, bad))}, which are not "
+                                 f"states, inputs or parameters of {self.name!r}")
+            new.append(Output(n, e))
+        return replace(self, outputs=tuple(new))
+
+    # ------------------------------------------------------------------ presentation
+    def equations(self) -> list[sympy.Eq]:
+        """The state equations as ``Eq(Derivative(x, t), f)``, for printing."""
+        t = sympy.Symbol("t", real=True)
+        return [sympy.Eq(sympy.Derivative(sympy.Function(s.name)(t), t), f)
+                for s, f in zip(self.states, self.rhs)]
+
+    def __str__(self) -> str:
+        lines = [f"ODESystem {self.name}: {self.n_states} state(s), {len(self.inputs)} "
+                 f"input(s), {len(self.outputs)} output(s), {len(self.parameters)} parameter(s)"]
+        for s, f in zip(self.states, self.rhs):
+            lines.append(f"  d/dt {s.name} = {f}")
+        for o in self.outputs:
+            lines.append(f"  {o.name} = {o.expr}")
+        return "\n".join(lines)
+
+    # ------------------------------------------------------------------ analysis
+    def jacobian_entries(self, wrt: str = "x") -> dict[tuple[int, int], sympy.Expr]:
+        """Sparse symbolic Jacobian of ``f`` w.r.t. ``x`` or ``u``: only non-zero entries."""
+        cols = {"x": self.state_symbols, "u": self.input_symbols}[wrt]
+        index = {s: j for j, s in enumerate(cols)}
+        out: dict[tuple[int, int], sympy.Expr] = {}
+        for i, f in enumerate(self.rhs):
+            for s in f.free_symbols:
+                j = index.get(s)
+                if j is not None:
+                    d = sympy.diff(f, s)
+                    if d != 0:
+                        out[(i, j)] = d
+        return out
+
+    def linearize_symbolic(self) -> "SymbolicLinearSystem":
+        """Symbolic A, B, C, D (functions of the operating point and parameters)."""
+        from .linear import linearize_symbolic
+        return linearize_symbolic(self)
+
+    def linearize(self, x0: Any = None, u0: Any = None,
+                  params: Mapping[ParamKey, float] | None = None) -> "LinearSystem":
+        """Numeric A, B, C, D at the operating point ``(x0, u0)``.
+
+        Parameters
+        ----------
+        x0 : mapping or array, optional
+            Operating state; default the initial state.
+        u0 : mapping or array, optional
+            Operating input; default zero.
+        params : mapping, optional
+            Parameter overrides.
+        """
+        from .linear import linearize
+        return linearize(self, x0, u0, params)
+
+    def input_vector(self, u: Mapping[Any, float] | Sequence[float] | None) -> np.ndarray:
+        """Constant input vector from a mapping (by name or object) or a sequence."""
+        out = np.zeros(len(self.inputs))
+        if u is None:
+            return out
+        if isinstance(u, Mapping):
+            for k, v in u.items():
+                out[self.input_index(k)] = float(v)
+            return out
+        arr = np.asarray(u, dtype=float).reshape(-1)
+        if arr.shape != out.shape:
+            raise InputError(f"system {self.name!r}: {arr.size} input values for "
+                             f"{len(self.inputs)} inputs ({', '.join(self.input_names)})")
+        return arr

@@ -1,0 +1,129 @@
+"""Input signals for simulation: constants, functions of time and sampled arrays."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ["Signal", "Constant", "TimeFunction", "Sampled", "as_signal"]
+
+
+class Signal:
+    """An input signal ``u(t)``. ``breakpoints`` lists the instants where it jumps."""
+
+    breakpoints: np.ndarray = np.zeros(0)
+
+    def __call__(self, t: float) -> float:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def value_on(self, t0: float, t1: float) -> float | None:
+        """The constant value on ``[t0, t1)`` if the signal is constant there, else ``None``."""
+        return None
+
+
+@dataclass(frozen=True)
+class Constant(Signal):
+    """A constant input."""
+
+    value: float
+
+    def __call__(self, t: float) -> float:
+        return self.value
+
+    def value_on(self, t0: float, t1: float) -> float:
+        return self.value
+
+
+@dataclass(frozen=True)
+class TimeFunction(Signal):
+    """An input given as a Python function of time ``fn(t) -> float``."""
+
+    fn: Callable[[float], float]
+    name: str = "u"
+
+    def __call__(self, t: float) -> float:
+        v = self.fn(t)
+        try:
+            return float(v)
+        except (TypeError, ValueError):
+            raise InputError(f"input {self.name!r}: the function returned {v!r} at t={t}, "
+                             "not a number") from None
+
+
+@dataclass(frozen=True)
+class Sampled(Signal):
+    """A sampled input: ``values[k]`` holds on ``[times[k], times[k+1])`` (zero-order hold),
+    or is interpolated linearly when ``hold="linear"``.
+
+    Parameters
+    ----------
+    times : array_like
+        Strictly increasing sample instants [s].
+    values : array_like
+        Sample values, same length.
+    hold : {"zoh", "linear"}
+        Piecewise-constant (the default, as a digital controller's output) or linear.
+    name : str
+        Signal name, for error messages.
+    """
+
+    times: Any
+    values: Any
+    hold: str = "zoh"
+    name: str = "u"
+    _t: np.ndarray = field(init=False, repr=False)
+    _v: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.times, dtype=float).reshape(-1)
+        v = np.asarray(self.values, dtype=float).reshape(-1)
+        if t.shape != v.shape or t.size == 0:
+            raise InputError(f"input {self.name!r}: {t.size} times but {v.size} values")
+        if not np.all(np.isfinite(t)) or not np.all(np.isfinite(v)):
+            k = int(np.flatnonzero(~(np.isfinite(t) & np.isfinite(v)))[0])
+            raise InputError(f"input {self.name!r}: sample {k} is not finite (t={t[k]}, "
+                             f"value={v[k]})")
+        if np.any(np.diff(t) <= 0):
+            k = int(np.flatnonzero(np.diff(t) <= 0)[0]) + 1
+            raise InputError(f"input {self.name!r}: times must increase strictly; sample {k} "
+                             f"(t={t[k]}) is not after t={t[k - 1]}")
+        if self.hold not in ("zoh", "linear"):
+            raise InputError(f"input {self.name!r}: hold must be 'zoh' or 'linear'")
+        object.__setattr__(self, "_t", t)
+        object.__setattr__(self, "_v", v)
+        object.__setattr__(self, "breakpoints", t if self.hold == "zoh" else np.zeros(0))
+
+    def __call__(self, t: float) -> float:
+        if self.hold == "linear":
+            return float(np.interp(t, self._t, self._v))
+        k = int(np.searchsorted(self._t, t, side="right")) - 1
+        return float(self._v[max(k, 0)])
+
+    def value_on(self, t0: float, t1: float) -> float | None:
+        if self.hold == "linear":
+            return None
+        k0 = int(np.searchsorted(self._t, t0, side="right")) - 1
+        k1 = int(np.searchsorted(self._t, t1, side="left")) - 1
+        return float(self._v[max(k0, 0)]) if k0 == k1 or (k1 < 0) else None
+
+
+def as_signal(value: Any, name: str) -> Signal:
+    """Turn a constant, a callable of time or a :class:`Signal` into a :class:`Signal`."""
+    if isinstance(value, Signal):
+        return value
+    if callable(value):
+        return TimeFunction(value, name)
+    if isinstance(value, tuple) and len(value) == 2:
+        return Sampled(value[0], value[1], name=name)
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"input {name!r}: {value!r} is neither a number, a function of time, "
+                         "nor a Sampled signal") from None
+    if not np.isfinite(v):
+        raise InputError(f"input {name!r}: value {v} is not finite")
+    return Constant(v)
