@@ -257,6 +257,14 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
         xd = {x: _tidy(ex.xreplace(zsol)) if ex.free_symbols & zs else ex for x, ex in xd.items()}
         outs = [(n, _tidy(ex.xreplace(zsol)) if ex.free_symbols & zs else ex, u)
                 for n, ex, u in outs]
+    else:
+        zsol = {}
+
+    def bond_value(v: sympy.Symbol) -> sympy.Expr:
+        ex = sol[v]
+        return ex.xreplace(zsol) if zsol and ex.free_symbols & zs else ex
+
+    bond_values = tuple((bond_value(E[k]), bond_value(F[k])) for k in range(nb))
 
     allowed = {s.symbol for s in states} | known
     for x, ex in xd.items():
@@ -271,6 +279,7 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
         rhs=tuple(xd[s.symbol] for s in states),
         outputs=tuple(Output(n, ex, u) for n, ex, u in outs),
         causality=causality,
+        bond_values=bond_values,
     )
 
 

@@ -62,6 +62,9 @@ class ODESystem:
         ``g(x, u, p)``: sensors and detectors.
     causality : Causality or None
         The causal bond graph the system was derived from (for inspection and drawing).
+    bond_values : tuple of (effort, flow)
+        Per bond of ``causality.topology``, its effort and flow as expressions of states,
+        inputs and parameters (for power-balance checks and teaching).
     """
 
     name: str
@@ -71,6 +74,8 @@ class ODESystem:
     rhs: tuple[sympy.Expr, ...]
     outputs: tuple[Output, ...] = ()
     causality: "Causality | None" = field(default=None, compare=False, repr=False)
+    bond_values: tuple[tuple[sympy.Expr, sympy.Expr], ...] = field(default=(), compare=False,
+                                                                  repr=False)
 
     def __post_init__(self) -> None:
         if len(self.rhs) != len(self.states):

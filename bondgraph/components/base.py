@@ -259,6 +259,7 @@ class Model:
     def __init__(self, name: str = "model") -> None:
         self.name = name
         self._components: list[Component] = []
+        self._ids: set[int] = set()
         self._names: dict[str, Component] = {}
         self._connections: list[tuple[Port, ...]] = []
 
@@ -267,13 +268,14 @@ class Model:
         for c in (component, *more):
             if not isinstance(c, Component):
                 raise ModelError(f"model {self.name!r}: can only add components, got {c!r}")
-            if any(c is x for x in self._components):
+            if id(c) in self._ids:
                 continue
             other = self._names.get(c.name)
             if other is not None:
                 raise ModelError(f"model {self.name!r}: two components are named {c.name!r} "
                                  f"({other!r} and {c!r}); names must be unique")
             self._components.append(c)
+            self._ids.add(id(c))
             self._names[c.name] = c
         return component
 
@@ -306,7 +308,7 @@ class Model:
     def as_subsystem(self, name: str, ports: Mapping[str, Port]) -> Subsystem:
         """Wrap this model as a component whose ports are the given inner ports."""
         for n, p in ports.items():
-            if not any(p.component is c for c in self._components):
+            if id(p.component) not in self._ids:
                 raise PortConnectionError(f"subsystem {name!r}: exposed port {n!r} ({p.path}) "
                                           f"belongs to no component of model {self.name!r}")
         return _WrappedModel(name, self, dict(ports))
