@@ -1,0 +1,296 @@
+"""C statements for an :class:`~bondgraph.odesystem.ODESystem`: right-hand side, outputs, Jacobian.
+
+:func:`emit_c` turns the symbolic equations into C99 statements with common-subexpression
+elimination. The statements are plain bodies that read the arrays ``x[]`` (states), ``u[]``
+(inputs) and ``p[]`` (parameters), indexed in the order of ``system.states``,
+``system.inputs`` and ``system.parameters``, and write one result array:
+
+=================  ====================  =====================================================
+body               writes                meaning
+=================  ====================  =====================================================
+``rhs_body``       ``dx[n_states]``      ``dx/dt = f(x, u, p)``
+``outputs_body``   ``y[n_outputs]``      ``y = g(x, u, p)``
+``jac_body``       ``jac[n_jac]``        non-zero entries of ``df/dx`` at :attr:`CFunctions.jac_index`
+=================  ====================  =====================================================
+
+No name of the model ever reaches the C code: symbols are replaced by array elements, the
+printer is sympy's own (so no string is evaluated) and names appear only in comments, after
+sanitising. :meth:`CFunctions.definitions` wraps the bodies into complete C functions with the
+signatures in :data:`SIGNATURES`; the compiled backend, the standalone export and the FMU
+exporter all build on that.
+
+Examples
+--------
+>>> from bondgraph.codegen import emit_c          # doctest: +SKIP
+>>> cf = emit_c(system)                           # doctest: +SKIP
+>>> print(cf.definitions("stage"))                # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
+
+import sympy
+from sympy.printing.c import C99CodePrinter
+
+from ..errors import BondGraphError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..odesystem import ODESystem
+
+__all__ = ["CodegenError", "CFunctions", "emit_c", "c_identifier", "c_comment", "SIGNATURES",
+           "C_PREAMBLE"]
+
+#: Argument order of the generated functions; ``{prefix}`` is replaced by the function prefix.
+SIGNATURES: Mapping[str, str] = {
+    "rhs": "void {prefix}_rhs(const double *x, const double *u, const double *p, double *dx)",
+    "outputs": "void {prefix}_outputs(const double *x, const double *u, const double *p, "
+               "double *y)",
+    "jac": "void {prefix}_jac(const double *x, const double *u, const double *p, double *jac)",
+}
+
+#: Headers the generated bodies need (C99, no dependencies beyond libm).
+C_PREAMBLE = "#include <math.h>\n"
+
+
+class CodegenError(BondGraphError, RuntimeError):
+    """Code generation or compilation failed; the message says which expression or step."""
+
+
+_IDENT = re.compile(r"[^A-Za-z0-9_]")
+
+
+def c_identifier(name: str, *, taken: Iterable[str] = ()) -> str:
+    """A valid, unique C identifier derived from ``name`` (``"motor.R.R"`` -> ``"motor_R_R"``).
+
+    Every character outside ``[A-Za-z0-9_]`` becomes ``_``; a leading digit gets a ``_``
+    prefix; a clash with ``taken`` gets a numeric suffix.
+    """
+    ident = _IDENT.sub("_", name) or "_"
+    if ident[0].isdigit():
+        ident = "_" + ident
+    taken = set(taken)
+    base, k = ident, 1
+    while ident in taken or ident in _C_KEYWORDS:
+        ident = f"{base}_{k}"
+        k += 1
+    return ident
+
+
+def c_comment(text: str) -> str:
+    """``text`` made safe for a ``/* ... */`` comment (printable ASCII, no comment markers)."""
+    safe = "".join(c if 32 <= ord(c) < 127 else "?" for c in text)
+    return safe.replace("*/", "* /").replace("/*", "/ *")
+
+
+_C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if "
+    "inline int long register restrict return short signed sizeof static struct switch typedef "
+    "union unsigned void volatile while _Bool _Complex _Imaginary".split())
+
+
+class _Printer(C99CodePrinter):
+    """sympy's C99 printer with array-element symbols, literal constants and cheap powers."""
+
+    def __init__(self, names: Mapping[sympy.Symbol, str]) -> None:
+        super().__init__({"strict": False})
+        self._names = dict(names)
+        self.unknown: set[str] = set()
+
+    def _print_Symbol(self, expr: sympy.Symbol) -> str:  # noqa: N802 (sympy naming)
+        got = self._names.get(expr)
+        if got is None:
+            self.unknown.add(expr.name)
+            return "__unknown__"
+        return got
+
+    def _print_Pi(self, expr: Any) -> str:  # noqa: N802
+        return "3.141592653589793238462643383279502884"  # M_PI is not in strict C99
+
+    def _print_Exp1(self, expr: Any) -> str:  # noqa: N802
+        return "2.718281828459045235360287471352662498"
+
+    def _print_Pow(self, expr: sympy.Pow) -> str:  # noqa: N802
+        b, e = expr.base, expr.exp
+        if e.is_Integer and 2 <= abs(int(e)) <= 4:
+            base = self.parenthesize(b, 1000)  # atom-level: always safe inside a product
+            prod = "(" + "*".join([base] * abs(int(e))) + ")"
+            return prod if e > 0 else f"(1.0/{prod})"
+        return super()._print_Pow(expr)
+
+    def _print_Heaviside(self, expr: Any) -> str:  # noqa: N802
+        a = self._print(expr.args[0])
+        h0 = self._print(sympy.Float(expr.args[1] if len(expr.args) > 1 else 0.5))
+        return f"(({a}) > 0 ? 1.0 : (({a}) < 0 ? 0.0 : {h0}))"
+
+
+def _body(exprs: Sequence[sympy.Expr], target: str, names: Mapping[sympy.Symbol, str],
+          what: str, system_name: str, cse: bool) -> str:
+    if not exprs:
+        return ""
+    tmp = sympy.numbered_symbols("cse_", real=True)
+    if cse:
+        repl, reduced = sympy.cse(list(exprs), symbols=tmp, optimizations=None)
+    else:
+        repl, reduced = [], list(exprs)
+    allnames = dict(names)
+    for s, _ in repl:
+        allnames[s] = s.name
+    pr = _Printer(allnames)
+    lines: list[str] = []
+    try:
+        for s, e in repl:
+            lines.append(f"const double {s.name} = {pr.doprint(e)};")
+        for i, e in enumerate(reduced):
+            lines.append(f"{target}[{i}] = {pr.doprint(e)};")
+    except Exception as exc:  # sympy raises many types for unprintable expressions
+        raise CodegenError(f"system {system_name!r}: cannot print the {what} as C "
+                           f"({type(exc).__name__}: {exc}); use functions with a C99 "
+                           "equivalent (exp, sin, tanh, Abs, sign, Heaviside, Piecewise, ...)"
+                           ) from None
+    if pr.unknown:
+        raise CodegenError(f"system {system_name!r}: the {what} uses {sorted(pr.unknown)}, "
+                           "which are not states, inputs or parameters; declare them as "
+                           "Parameters or Inputs of the model")
+    if pr._not_supported:
+        bad = sorted({type(e).__name__ for e in pr._not_supported})
+        raise CodegenError(f"system {system_name!r}: the {what} uses {bad}, which have no C99 "
+                           "equivalent in the printer; rewrite them with elementary functions")
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class CFunctions:
+    """Generated C statements of one system (see the module docstring for the contract).
+
+    Attributes
+    ----------
+    name : str
+        System name (for comments only).
+    n_states, n_inputs, n_parameters, n_outputs : int
+        Lengths of ``x[]``, ``u[]``, ``p[]``, ``y[]``.
+    rhs_body, outputs_body, jac_body : str
+        C99 statements (one per line) writing ``dx[]``, ``y[]`` and ``jac[]``.
+    jac_index : tuple of (int, int)
+        ``(row, column)`` of each entry of ``jac[]`` in ``df/dx``, sorted row-major.
+    state_names, input_names, parameter_names, output_names : tuple of str
+        The order of the arrays, as in the system.
+    """
+
+    name: str
+    n_states: int
+    n_inputs: int
+    n_parameters: int
+    n_outputs: int
+    rhs_body: str
+    outputs_body: str
+    jac_body: str
+    jac_index: tuple[tuple[int, int], ...]
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    parameter_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+
+    @property
+    def n_jac(self) -> int:
+        """Number of structurally non-zero Jacobian entries."""
+        return len(self.jac_index)
+
+    @property
+    def digest(self) -> str:
+        """SHA-256 of the generated statements and sizes (a cache key for compiled code)."""
+        h = hashlib.sha256()
+        for part in (self.n_states, self.n_inputs, self.n_parameters, self.n_outputs,
+                     self.rhs_body, self.outputs_body, self.jac_body, self.jac_index):
+            h.update(repr(part).encode())
+            h.update(b"\0")
+        return h.hexdigest()
+
+    def argument_comment(self) -> str:
+        """A C comment listing the order of ``x[]``, ``u[]``, ``p[]`` and ``y[]``."""
+        rows = [f"Generated by bondgraph.codegen for system {self.name}.", "Argument order:"]
+        for arr, names in (("x", self.state_names), ("u", self.input_names),
+                           ("p", self.parameter_names), ("y", self.output_names)):
+            for i, n in enumerate(names):
+                rows.append(f"  {arr}[{i}] = {n}")
+        if self.jac_index:
+            rows.append("Jacobian entries jac[k] = d dx[i] / d x[j]:")
+            rows.extend(f"  jac[{k}] = ({i}, {j})" for k, (i, j) in enumerate(self.jac_index))
+        return "/*\n" + "\n".join(" * " + c_comment(r) for r in rows) + "\n */\n"
+
+    def definitions(self, prefix: str, *, static: bool = False) -> str:
+        """Complete C function definitions ``{prefix}_rhs``, ``_outputs`` and ``_jac``.
+
+        Parameters
+        ----------
+        prefix : str
+            Function-name prefix; must be a C identifier (see :func:`c_identifier`).
+        static : bool
+            Prefix the definitions with ``static inline`` (for a single translation unit).
+        """
+        if c_identifier(prefix) != prefix:
+            raise CodegenError(f"function prefix {prefix!r} is not a C identifier; use "
+                               f"{c_identifier(prefix)!r}")
+        qual = "static inline " if static else ""
+        out = []
+        for kind, body in (("rhs", self.rhs_body), ("outputs", self.outputs_body),
+                           ("jac", self.jac_body)):
+            sig = SIGNATURES[kind].format(prefix=prefix)
+            out.append(f"{qual}{sig}\n{{\n    (void)x; (void)u; (void)p;\n"
+                       + "".join(f"    {ln}\n" for ln in body.splitlines()) + "}\n")
+        return "\n".join(out)
+
+
+def emit_c(system: "ODESystem", *, cse: bool = True) -> CFunctions:
+    """Generate C statements for the right-hand side, outputs and sparse Jacobian of ``system``.
+
+    Parameters
+    ----------
+    system : ODESystem
+        The compiled model.
+    cse : bool
+        Eliminate common subexpressions (default; each body is eliminated separately).
+
+    Returns
+    -------
+    CFunctions
+        The bodies, the Jacobian pattern and the argument order.
+
+    Raises
+    ------
+    CodegenError
+        An expression uses a symbol that is not a state, input or parameter, or a function
+        without a C99 equivalent.
+
+    Examples
+    --------
+    >>> cf = emit_c(system)                  # doctest: +SKIP
+    >>> cf.rhs_body.splitlines()[0]          # doctest: +SKIP
+    'const double cse_0 = ...;'
+    """
+    names: dict[sympy.Symbol, str] = {}
+    for arr, syms in (("x", system.state_symbols), ("u", system.input_symbols),
+                      ("p", system.parameter_symbols)):
+        for i, s in enumerate(syms):
+            names[s] = f"{arr}[{i}]"
+    jac = system.jacobian_entries("x")
+    idx = tuple(sorted(jac))
+    return CFunctions(
+        name=system.name,
+        n_states=system.n_states,
+        n_inputs=len(system.inputs),
+        n_parameters=len(system.parameters),
+        n_outputs=len(system.outputs),
+        rhs_body=_body(system.rhs, "dx", names, "right-hand side", system.name, cse),
+        outputs_body=_body([o.expr for o in system.outputs], "y", names, "outputs",
+                           system.name, cse),
+        jac_body=_body([jac[k] for k in idx], "jac", names, "Jacobian", system.name, cse),
+        jac_index=idx,
+        state_names=system.state_names,
+        input_names=system.input_names,
+        parameter_names=system.parameter_names,
+        output_names=system.output_names,
+    )
