@@ -1,0 +1,165 @@
+"""Benchmarks of the modelling core (issue "bondgraph core").
+
+* build + compile of the motor + gear + lead screw + carriage model;
+* compile time of a chain of N mass-spring-damper cells, N = 10, 100, 500, and its growth exponent;
+* simulating 1 s of the N = 100 chain with the numpy/Python backend against a hand-written numpy
+  right-hand side in the same run (same solver, same tolerances).
+
+Usage: ``python benchmarks/bench_core.py [--json] [--repeat N] [--quick]``. Prints a table; with
+``--json`` prints one JSON document. Medians of repeats; ratios to the baseline.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import statistics
+import sys
+import time
+from typing import Any, Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from bondgraph import Input, simulate
+from bondgraph.components import (CurrentSensor, DCMotor, Ground, IdealGear, LeadScrew, Model,
+                                  PositionSensor, VoltageSource)
+from bondgraph.components import translational as tr
+
+
+def stage_model() -> Model:
+    m = Model("stage")
+    src = m.add(VoltageSource("hbridge", v=Input("V")))
+    g = m.add(Ground("gnd"))
+    mot = m.add(DCMotor("motor", R=0.399, L=0.556e-3, k=0.03525, J=46.1e-7))
+    gear = m.add(IdealGear("gear", ratio=21))
+    screw = m.add(LeadScrew("screw", lead=0.002, efficiency=0.79))
+    cart = m.add(tr.Mass("carriage", m=1.37))
+    load = m.add(tr.ForceSource("load", f=Input("P")))
+    fric = m.add(tr.Damper("bearing", d=100.0))
+    fix = m.add(tr.Fixed("frame"))
+    ps = m.add(PositionSensor("encoder"))
+    cs = m.add(CurrentSensor("ammeter"))
+    m.connect(src.p, cs.p)
+    m.connect(cs.n, mot.p)
+    m.connect(mot.n, src.n, g.p)
+    m.connect(mot.shaft, gear.flange_a)
+    m.connect(gear.flange_b, screw.shaft)
+    m.connect(screw.nut, cart.flange, load.flange, fric.flange_b, ps.flange)
+    m.connect(fric.flange_a, fix.flange)
+    return m
+
+
+def chain_model(n: int, m_: float = 1.0, c: float = 100.0, d: float = 0.5) -> Model:
+    """Wall - (spring || damper) - mass - (spring || damper) - mass ... - force input."""
+    m = Model(f"chain{n}")
+    wall = m.add(tr.Fixed("wall"))
+    src = m.add(tr.ForceSource("F", f=Input("F")))
+    prev = wall.flange
+    for k in range(n):
+        mass = m.add(tr.Mass(f"m{k}", m=m_))
+        sp = m.add(tr.Spring(f"k{k}", c=c))
+        da = m.add(tr.Damper(f"d{k}", d=d))
+        m.connect(prev, sp.flange_a, da.flange_a)
+        m.connect(sp.flange_b, da.flange_b, mass.flange)
+        prev = mass.flange
+    m.connect(prev, src.flange)
+    return m
+
+
+def chain_rhs_numpy(n: int, m_: float = 1.0, c: float = 100.0, d: float = 0.5,
+                    F: float = 1.0) -> Callable[[float, np.ndarray], np.ndarray]:
+    """Hand-written numpy rhs of the same chain, in the same state order as the compiled one
+    (per cell: mass velocity, spring deflection)."""
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        v = x[0::2]
+        s = x[1::2]
+        vprev = np.concatenate(([0.0], v[:-1]))
+        fk = c * s + d * (v - vprev)         # force in each spring||damper (on the mass side)
+        fnext = np.concatenate((fk[1:], [0.0]))
+        out = np.empty_like(x)
+        out[0::2] = (-fk + fnext) / m_
+        out[0::2][-1] += F / m_
+        out[1::2] = v - vprev
+        return out
+    return rhs
+
+
+def median_time(fn: Callable[[], Any], repeat: int) -> float:
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--quick", action="store_true", help="skip N = 500")
+    a = ap.parse_args(argv)
+    rows: list[dict[str, Any]] = []
+
+    stage_model().compile()  # warm imports and sympy caches
+    t_stage = median_time(lambda: stage_model().compile(), a.repeat)
+    rows.append(dict(name="stage build+compile", value=t_stage, unit="s", target="< 0.3 s",
+                     ok=t_stage < 0.3))
+
+    sizes = [10, 100] if a.quick else [10, 100, 500]
+    times = {}
+    for n in sizes:
+        rep = a.repeat if n <= 100 else max(1, a.repeat // 2)
+        times[n] = median_time(lambda n=n: chain_model(n).compile(), rep)
+        rows.append(dict(name=f"chain N={n} build+compile", value=times[n], unit="s",
+                         target="< 5 s" if n == 500 else "", ok=(times[n] < 5) if n == 500 else None))
+    ns = sorted(times)
+    slope = (math.log(times[ns[-1]]) - math.log(times[ns[-2]])) / (math.log(ns[-1]) - math.log(ns[-2]))
+    rows.append(dict(name=f"chain growth exponent N={ns[-2]}..{ns[-1]}", value=slope, unit="",
+                     target="<= 1.3", ok=slope <= 1.3))
+
+    sysc = chain_model(100).compile()
+    hand = chain_rhs_numpy(100)
+    x0 = np.zeros(sysc.n_states)
+    # the compiled state order: check the hand rhs matches it before timing anything
+    names = sysc.state_names
+    assert names[0] == "m0.v" and names[1] == "k0.deflection", names[:4]
+    from bondgraph.numeric import BoundModel
+    bm = BoundModel(sysc)
+    xr = np.random.default_rng(0).normal(size=sysc.n_states)
+    err = np.max(np.abs(bm.rhs(xr, np.array([1.0])) - hand(0.0, xr)))
+    if err > 1e-9:
+        raise SystemExit(f"hand-written chain rhs disagrees with the compiled one: {err}")
+    simulate(sysc, (0, 0.01), inputs={"F": 1.0}, method="RK45")  # lambdify once (cached)
+    t_ours = median_time(lambda: simulate(sysc, (0, 1.0), inputs={"F": 1.0}, method="RK45",
+                                          rtol=1e-6, atol=1e-9), a.repeat)
+    t_hand = median_time(lambda: solve_ivp(hand, (0, 1.0), x0, method="RK45", rtol=1e-6,
+                                           atol=1e-9, t_eval=np.linspace(0, 1, 501)), a.repeat)
+    rows.append(dict(name="simulate chain N=100, 1 s, numpy backend (RK45)", value=t_ours,
+                     unit="s", target="", ok=None))
+    rows.append(dict(name="  baseline: hand-written numpy rhs (RK45)", value=t_hand, unit="s",
+                     target="", ok=None))
+    rows.append(dict(name="  ratio ours / hand-written", value=t_ours / t_hand, unit="x",
+                     target="<= 2", ok=t_ours / t_hand <= 2))
+
+    meta = dict(date=time.strftime("%Y-%m-%d"), machine=platform.machine(),
+                python=platform.python_version(), processor=platform.processor() or "?",
+                repeat=a.repeat)
+    if a.json:
+        print(json.dumps(dict(meta=meta, rows=rows), indent=2))
+    else:
+        print(f"bondgraph core benchmarks  ({meta['date']}, {meta['machine']}, Python "
+              f"{meta['python']}, median of {a.repeat})")
+        print(f"{'benchmark':52s} {'value':>10s}  {'target':10s} ok")
+        for r in rows:
+            ok = "" if r["ok"] is None else ("yes" if r["ok"] else "NO")
+            print(f"{r['name']:52s} {r['value']:10.4g} {r['unit']:2s} {r['target']:10s} {ok}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,45 @@
+"""The main job (`make demo`): the linear-stage twin on the simulated stage.
+
+Until the twin supervisor lands, this runs the paper reproduction when it is available and
+otherwise an open-loop run of the stage model, writing a report and plots into ``out/``.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import sys
+
+
+def main() -> int:
+    out = pathlib.Path("out")
+    out.mkdir(exist_ok=True)
+    try:
+        from stages.reproduce import reproduce  # type: ignore[attr-defined]
+    except ImportError:
+        reproduce = None
+    if reproduce is not None:
+        report = reproduce(out / "reproduce")
+        print(report)
+        return 0
+    import matplotlib
+    matplotlib.use("Agg")
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
+    from bench_core import stage_model  # the open-loop stage used by the core benchmark
+
+    from bondgraph import simulate
+    system = stage_model().compile()
+    print(system)
+    print(system.causality)
+    res = simulate(system, (0, 0.5), inputs={"V": 24.0, "P": 0.0})
+    axes = res.plot(["motor.L.i", "motor.rotor.w", "encoder.s"])
+    axes[0].figure.savefig(out / "stage_open_loop.png", dpi=120)
+    (out / "report.md").write_text(
+        "# Stage, open loop at 24 V\n\n"
+        f"final position {res['encoder.s'][-1] * 1e3:.3f} mm, "
+        f"final current {res['ammeter.i'][-1]:.3f} A\n")
+    print(f"wrote {out / 'stage_open_loop.png'} and {out / 'report.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,30 @@
+"""The README's example runs and prints the analytic steady speed of the DC motor."""
+
+from __future__ import annotations
+
+import pathlib
+import re
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def test_readme_example_runs_and_matches_steady_state() -> None:
+    text = (ROOT / "README.md").read_text()
+    code = re.search(r"```python\n(.*?)```", text, re.S)
+    assert code is not None
+    assert len(code.group(1).strip().splitlines()) <= 17
+    out = subprocess.run([sys.executable, "-c", code.group(1)], capture_output=True, text=True,
+                         timeout=120, env={"MPLBACKEND": "Agg", "PATH": ""})
+    assert out.returncode == 0, out.stderr
+    w_final = float(out.stdout.strip().splitlines()[-1])
+    # steady state: V = R i + k w and k i = d w  ->  w = V / (k + R d / k)
+    V, R, k, d = 24.0, 0.4, 0.035, 1e-5
+    assert abs(w_final - V / (k + R * d / k)) < 1e-3 * V / k
+
+
+def test_quick_start_is_exactly_two_commands() -> None:
+    text = (ROOT / "README.md").read_text()
+    block = text.split("## Quick start", 1)[1].split("```", 2)[1]
+    assert [ln.strip() for ln in block.strip().splitlines()] == ["make demo", "make test"]
