@@ -223,9 +223,14 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
 
     # ------------------------------------------------------------- sort and substitute
     zs = set(z_of.values())
-    sol = _resolve(w, f"bond graph {name!r}")
-    xd = {x: ex.xreplace(_sub(ex, sol)) for x, ex in xdot.items()}
-    outs = [(n, ex.xreplace(_sub(ex, sol)), u) for n, ex, u in outputs]
+    sol, tainted = _resolve(w, f"bond graph {name!r}")
+
+    def final(ex: sympy.Expr) -> sympy.Expr:
+        out = ex.xreplace(_sub(ex, sol))
+        return _tidy(out) if tainted and ex.free_symbols & tainted else out
+
+    xd = {x: final(ex) for x, ex in xdot.items()}
+    outs = [(n, final(ex), u) for n, ex, u in outputs]
 
     # ------------------------------------------------------------- dependent storage
     if z_of:
@@ -313,7 +318,7 @@ def _sub(expr: sympy.Expr, sol: dict[sympy.Symbol, sympy.Expr]) -> dict[sympy.Sy
     return {s: sol[s] for s in expr.free_symbols if s in sol}
 
 
-def _resolve(w: _Work, what: str) -> dict[sympy.Symbol, sympy.Expr]:
+def _resolve(w: _Work, what: str) -> tuple[dict[sympy.Symbol, sympy.Expr], set[sympy.Symbol]]:
     """Express every assigned variable in states, inputs, parameters and placeholders."""
     assign = w.assign
     G = nx.DiGraph()
@@ -323,6 +328,7 @@ def _resolve(w: _Work, what: str) -> dict[sympy.Symbol, sympy.Expr]:
             if d in assign:
                 G.add_edge(d, v)
     sol: dict[sympy.Symbol, sympy.Expr] = {}
+    tainted: set[sympy.Symbol] = set()  # variables whose value comes through an algebraic loop
     cond = nx.condensation(G)
     members = cond.graph["mapping"]
     groups: dict[int, list[sympy.Symbol]] = {}
@@ -334,12 +340,16 @@ def _resolve(w: _Work, what: str) -> dict[sympy.Symbol, sympy.Expr]:
             v = vs[0]
             ex = assign[v]
             sol[v] = ex.xreplace(_sub(ex, sol))
+            if tainted and any(d in tainted for d in ex.free_symbols):
+                tainted.add(v)
             continue
         eqs = [v - assign[v].xreplace(_sub(assign[v], sol)) for v in vs]
         elements = sorted({w.owner[v].name for v in vs if not isinstance(w.owner[v], Junction)})
         loop = f"the algebraic loop through {', '.join(repr(n) for n in elements) or 'junctions'}"
-        sol.update(_solve_linear_block(eqs, vs, loop, AlgebraicLoopError))
-    return sol
+        block = _solve_linear_block(eqs, vs, loop, AlgebraicLoopError)
+        sol.update({v: sympy.cancel(ex) for v, ex in block.items()})
+        tainted.update(vs)
+    return sol, tainted
 
 
 def _solve_z(zeqs: dict[sympy.Symbol, sympy.Expr], z_of: dict[Element, sympy.Symbol]
