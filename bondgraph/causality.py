@@ -106,7 +106,11 @@ def _side(b: Bond, el: Element) -> int:
 
 
 def _kind(el: Element) -> str:
-    return {ZeroJunction: "0-junction", OneJunction: "1-junction"}.get(type(el), type(el).__name__)
+    if isinstance(el, ZeroJunction):
+        return "0-junction"
+    if isinstance(el, OneJunction):
+        return "1-junction"
+    return type(el).__name__
 
 
 class _Assigner:

@@ -114,8 +114,8 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
     # ------------------------------------------------------------- element assignments
     states: list[StateVar] = []
     xdot: dict[sympy.Symbol, sympy.Expr] = {}
-    z_of: dict[Element, sympy.Symbol] = {}
-    deriv_input: dict[Element, sympy.Expr] = {}
+    z_of: dict[C | I, sympy.Symbol] = {}
+    deriv_input: dict[C | I, sympy.Expr] = {}
     outputs: list[tuple[str, sympy.Expr, str]] = []
     storage_c = dict(causality.storage)
     sets = causality.sets_effort
@@ -135,13 +135,14 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
                 put(E[b.index], sympy.Integer(0), el)
                 sig = _sign_in(b, el) * F[b.index]
             sig = sympy.Float(el.gain) * sig if el.gain != 1.0 else sig
+            oname = str(el.output)
             if el.integrate:
-                x = real_symbol(el.output)
-                states.append(StateVar(el.output, x, el.start, el.unit, el.name))
+                x = real_symbol(oname)
+                states.append(StateVar(oname, x, el.start, el.unit, el.name))
                 xdot[x] = sig
-                outputs.append((el.output, x, el.unit))
+                outputs.append((oname, x, el.unit))
             else:
-                outputs.append((el.output, sig, el.unit))
+                outputs.append((oname, sig, el.unit))
         elif isinstance(el, R):
             b = bonds[0]
             s = _sign_in(b, el)
@@ -157,8 +158,9 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
             is_c = isinstance(el, C)
             own, other = (E, F) if is_c else (F, E)  # integral: C sets e, I sets f
             if storage_c[el] is StorageCausality.INTEGRAL:
-                x = real_symbol(el.state_name)
-                states.append(StateVar(el.state_name, x, el.start, el.state_unit, el.name))
+                sname = str(el.state_name)
+                x = real_symbol(sname)
+                states.append(StateVar(sname, x, el.start, el.state_unit, el.name))
                 if el.state is StorageState.ENERGY:
                     co = el.e_of_q.xreplace({el.arg: x})
                     rate = other[b.index] * (s if is_c else 1)
@@ -352,7 +354,7 @@ def _resolve(w: _Work, what: str) -> tuple[dict[sympy.Symbol, sympy.Expr], set[s
     return sol, tainted
 
 
-def _solve_z(zeqs: dict[sympy.Symbol, sympy.Expr], z_of: dict[Element, sympy.Symbol]
+def _solve_z(zeqs: dict[sympy.Symbol, sympy.Expr], z_of: dict[C | I, sympy.Symbol]
              ) -> dict[sympy.Symbol, sympy.Expr]:
     """Solve the placeholders of dependent storage, block by block."""
     names = {z: el.name for el, z in z_of.items()}

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence, TypeAlias
 
 import sympy
 
@@ -26,8 +26,8 @@ __all__ = [
     "De", "Df", "ZeroJunction", "OneJunction", "Junction", "StorageState",
 ]
 
-Value = float | int | Parameter | Input | sympy.Expr
-Law = Callable[..., Any]
+Value: TypeAlias = "float | int | Parameter | Input | sympy.Expr"
+Law: TypeAlias = Callable[..., Any]
 
 
 class StorageState(Enum):
@@ -155,7 +155,7 @@ class Se(Element):
     inputs: tuple[Input, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        ps: list[Parameter] = list(self.uses)
+        ps: list[Any] = list(self.uses)
         us: list[Input] = []
         object.__setattr__(self, "expr", _collect(self.effort, f"{self.name}.e", self.unit,
                                                   True, ps, us, self.name))
@@ -178,7 +178,7 @@ class Sf(Element):
     inputs: tuple[Input, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        ps: list[Parameter] = list(self.uses)
+        ps: list[Any] = list(self.uses)
         us: list[Input] = []
         object.__setattr__(self, "expr", _collect(self.flow, f"{self.name}.f", self.unit,
                                                   True, ps, us, self.name))
@@ -228,7 +228,7 @@ class R(Element):
     inputs: tuple[Input, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        ps: list[Parameter] = list(self.uses)
+        ps: list[Any] = list(self.uses)
         us: list[Input] = []
         arg = sympy.Dummy("x", real=True)
         object.__setattr__(self, "arg", arg)
@@ -345,7 +345,7 @@ class I(Element):
 
 def _storage_init(el: Any, role: str, value: Any, energy: str, coenergy: str) -> None:
     """Shared set-up of C and I: ``e_of_q`` is the co-energy variable as a law of the state."""
-    ps: list[Parameter] = list(el.uses)
+    ps: list[Any] = list(el.uses)
     us: list[Input] = []
     arg = sympy.Dummy(energy, real=True)
     object.__setattr__(el, "arg", arg)
@@ -406,7 +406,7 @@ class TF(Element):
     modulated = False
 
     def __post_init__(self) -> None:
-        ps: list[Parameter] = list(self.uses)
+        ps: list[Any] = list(self.uses)
         us: list[Input] = []
         n = _collect(self.ratio, f"{self.name}.n", "", self.modulated, ps, us, self.name)
         if isinstance(self.efficiency, (int, float)) and self.efficiency == 1:
@@ -435,7 +435,7 @@ class GY(Element):
     modulated = False
 
     def __post_init__(self) -> None:
-        ps: list[Parameter] = list(self.uses)
+        ps: list[Any] = list(self.uses)
         us: list[Input] = []
         r = _collect(self.ratio, f"{self.name}.r", "", self.modulated, ps, us, self.name)
         object.__setattr__(self, "r", r)

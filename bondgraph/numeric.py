@@ -26,9 +26,22 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["NumericFunctions", "numeric_functions", "BoundModel"]
 
-_MATH = [{"sign": lambda v: (v > 0) - (v < 0), "Heaviside": lambda v, h0=0.5: (
-    1.0 if v > 0 else (0.0 if v < 0 else h0))}, "math"]
-_NUMPY = [{"Heaviside": lambda v, h0=0.5: np.heaviside(v, h0)}, "numpy"]
+
+
+def _sign(v: float) -> float:
+    return float((v > 0) - (v < 0))
+
+
+def _heaviside(v: float, h0: float = 0.5) -> float:
+    return 1.0 if v > 0 else (0.0 if v < 0 else h0)
+
+
+def _np_heaviside(v: Any, h0: float = 0.5) -> Any:
+    return np.heaviside(v, h0)
+
+
+_MATH: list[Any] = [{"sign": _sign, "Heaviside": _heaviside}, "math"]
+_NUMPY: list[Any] = [{"Heaviside": _np_heaviside}, "numpy"]
 
 
 def _lambdify(args: tuple[Any, ...], exprs: list[sympy.Expr], modules: Any) -> Callable[..., Any]:

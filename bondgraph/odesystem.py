@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import difflib
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence, TypeAlias
 
 import numpy as np
 import sympy
@@ -18,7 +18,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["ODESystem", "ParamKey"]
 
-ParamKey = str | Parameter | sympy.Symbol
+ParamKey: TypeAlias = "str | Parameter | sympy.Symbol"
 
 
 def _lookup(kind: str, key: Any, names: Sequence[str], symbols: Sequence[sympy.Symbol],

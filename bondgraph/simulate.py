@@ -83,9 +83,9 @@ class SimulationResult:
         names = list(names) if names is not None else list(
             self.system.state_names + self.system.output_names)
         if ax is None:
-            fig, axes = plt.subplots(len(names), 1, sharex=True,
+            fig, grid = plt.subplots(len(names), 1, sharex=True,
                                      figsize=(7, 1.8 * max(len(names), 1)), squeeze=False)
-            axes = axes[:, 0]
+            axes = list(grid[:, 0])
         else:
             axes = [ax] * len(names)
         for a, n in zip(axes, names):
