@@ -77,6 +77,12 @@ class ODESystem:
     bond_values: tuple[tuple[sympy.Expr, sympy.Expr], ...] = field(default=(), compare=False,
                                                                   repr=False)
 
+    def __getstate__(self) -> dict[str, Any]:
+        # lambdified functions cached by bondgraph.numeric do not pickle; they are rebuilt
+        state = dict(self.__dict__)
+        state.pop("_numeric_functions", None)
+        return state
+
     def __post_init__(self) -> None:
         if len(self.rhs) != len(self.states):
             raise ModelError(f"system {self.name!r}: {len(self.rhs)} equations for "
