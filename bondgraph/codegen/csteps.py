@@ -1,0 +1,172 @@
+"""C source of fixed-step integrators over the functions of :mod:`.cemit`.
+
+:func:`step_functions` emits, for a prefix ``P`` whose ``P_rhs`` and ``P_jac`` are defined
+earlier in the same translation unit (:meth:`CFunctions.definitions`):
+
+``int P_step(int method, double *x, const double *u, const double *p, double dt, long nsub,
+double *work)``
+    Advance ``x[]`` in place by ``dt`` [s] with ``nsub`` substeps under the constant input
+    ``u[]``. ``method`` is one of :data:`METHOD_CODES` (Euler, RK4, implicit Euler,
+    trapezoidal). ``work`` holds ``P_WORK`` doubles (``n*n + 3*n``; only the implicit methods
+    use it; it may be NULL for the explicit ones). Returns 0, or 1 when Newton did not converge,
+    2 when its matrix is singular, 3 for an unknown method.
+
+The implicit methods solve ``x1 - x0 - h*(theta*f(x1) + (1-theta)*f(x0)) = 0`` with Newton on the
+dense Jacobian (Gaussian elimination with partial pivoting), the same iteration and stopping rule
+as :class:`bondgraph.stepper.Stepper`, so both agree to rounding. Meant for small stiff models.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+from ..stepper import Method
+from .cemit import CFunctions, CodegenError, c_identifier
+
+__all__ = ["METHOD_CODES", "step_functions", "work_size"]
+
+#: Integer code of each :class:`~bondgraph.stepper.Method` in the generated ``P_step``.
+METHOD_CODES: Mapping[Method, int] = {Method.EULER: 0, Method.RK4: 1,
+                                      Method.IMPLICIT_EULER: 2, Method.TRAPEZOIDAL: 3}
+
+
+def work_size(n_states: int) -> int:
+    """Doubles of workspace ``P_step`` needs for a system of ``n_states`` states."""
+    return n_states * n_states + 3 * n_states
+
+
+def step_functions(cf: CFunctions, prefix: str, *, newton_tol: float = 1e-10,
+                   newton_maxiter: int = 20, static: bool = True) -> str:
+    """C source of ``{prefix}_step`` (and its helpers) for the system of ``cf``.
+
+    Parameters
+    ----------
+    cf : CFunctions
+        Generated statements of the system.
+    prefix : str
+        Prefix of the functions (a C identifier), as used in :meth:`CFunctions.definitions`.
+    newton_tol, newton_maxiter : float, int
+        Stopping rule of the implicit methods: ``max|dx| <= tol * (1 + max|x|)``.
+    static : bool
+        Give the functions internal linkage (one translation unit); ``False`` for a library
+        whose header declares them.
+    """
+    if c_identifier(prefix) != prefix:
+        raise CodegenError(f"function prefix {prefix!r} is not a C identifier")
+    n = cf.n_states
+    nd = max(n, 1)
+    rows = ", ".join(str(i) for i, _ in cf.jac_index) or "0"
+    cols = ", ".join(str(j) for _, j in cf.jac_index) or "0"
+    nj = max(cf.n_jac, 1)
+    P = prefix
+    S = "static " if static else ""
+    return f"""
+#define {P}_N {n}
+#define {P}_WORK {work_size(n)}
+static const int {P}_jrow[{nj}] = {{{rows}}};
+static const int {P}_jcol[{nj}] = {{{cols}}};
+
+{S}void {P}_euler(double *x, const double *u, const double *p, double h, long nsub)
+{{
+    double k[{nd}];
+    for (long s = 0; s < nsub; ++s) {{
+        {P}_rhs(x, u, p, k);
+        for (int i = 0; i < {n}; ++i) x[i] += h * k[i];
+    }}
+}}
+
+{S}void {P}_rk4(double *x, const double *u, const double *p, double h, long nsub)
+{{
+    double k1[{nd}], k2[{nd}], k3[{nd}], k4[{nd}], xt[{nd}];
+    const double h2 = h / 2.0, h6 = h / 6.0;
+    for (long s = 0; s < nsub; ++s) {{
+        {P}_rhs(x, u, p, k1);
+        for (int i = 0; i < {n}; ++i) xt[i] = x[i] + h2 * k1[i];
+        {P}_rhs(xt, u, p, k2);
+        for (int i = 0; i < {n}; ++i) xt[i] = x[i] + h2 * k2[i];
+        {P}_rhs(xt, u, p, k3);
+        for (int i = 0; i < {n}; ++i) xt[i] = x[i] + h * k3[i];
+        {P}_rhs(xt, u, p, k4);
+        for (int i = 0; i < {n}; ++i)
+            x[i] = x[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }}
+}}
+
+/* Solve A z = b in place (A row-major n x n, destroyed; b becomes z). 0 ok, 2 singular. */
+{S}int {P}_solve(double *A, double *b)
+{{
+    const int n = {n};
+    for (int c = 0; c < n; ++c) {{
+        int piv = c;
+        double best = fabs(A[c * n + c]);
+        for (int r = c + 1; r < n; ++r)
+            if (fabs(A[r * n + c]) > best) {{ best = fabs(A[r * n + c]); piv = r; }}
+        if (!(best > 0.0)) return 2;
+        if (piv != c) {{
+            for (int k = 0; k < n; ++k) {{
+                double t = A[c * n + k]; A[c * n + k] = A[piv * n + k]; A[piv * n + k] = t;
+            }}
+            double t = b[c]; b[c] = b[piv]; b[piv] = t;
+        }}
+        for (int r = c + 1; r < n; ++r) {{
+            const double m = A[r * n + c] / A[c * n + c];
+            if (m == 0.0) continue;
+            for (int k = c; k < n; ++k) A[r * n + k] -= m * A[c * n + k];
+            b[r] -= m * b[c];
+        }}
+    }}
+    for (int r = n - 1; r >= 0; --r) {{
+        double s = b[r];
+        for (int k = r + 1; k < n; ++k) s -= A[r * n + k] * b[k];
+        b[r] = s / A[r * n + r];
+    }}
+    return 0;
+}}
+
+{S}int {P}_theta(double *x, const double *u, const double *p, double h, long nsub,
+                     double theta, double *work)
+{{
+    const int n = {n};
+    double *A = work, *xn = work + n * n, *g = xn + n, *f0 = g + n;
+    double jv[{nj}];
+    for (long s = 0; s < nsub; ++s) {{
+        {P}_rhs(x, u, p, f0);
+        for (int i = 0; i < n; ++i) xn[i] = x[i] + h * f0[i];
+        int ok = 0;
+        for (int it = 0; it < {int(newton_maxiter)}; ++it) {{
+            {P}_rhs(xn, u, p, g);
+            for (int i = 0; i < n; ++i)
+                g[i] = xn[i] - x[i] - h * (theta * g[i] + (1.0 - theta) * f0[i]);
+            for (int i = 0; i < n * n; ++i) A[i] = 0.0;
+            for (int i = 0; i < n; ++i) A[i * n + i] = 1.0;
+            {P}_jac(xn, u, p, jv);
+            for (int k = 0; k < {cf.n_jac}; ++k)
+                A[{P}_jrow[k] * n + {P}_jcol[k]] -= h * theta * jv[k];
+            if ({P}_solve(A, g)) return 2;
+            double dmax = 0.0, xmax = 0.0;
+            for (int i = 0; i < n; ++i) {{
+                xn[i] -= g[i];
+                if (fabs(g[i]) > dmax) dmax = fabs(g[i]);
+            }}
+            for (int i = 0; i < n; ++i) if (fabs(xn[i]) > xmax) xmax = fabs(xn[i]);
+            if (dmax <= {float(newton_tol)!r} * (1.0 + xmax)) {{ ok = 1; break; }}
+        }}
+        if (!ok) return 1;
+        for (int i = 0; i < n; ++i) x[i] = xn[i];
+    }}
+    return 0;
+}}
+
+{S}int {P}_step(int method, double *x, const double *u, const double *p, double dt,
+                    long nsub, double *work)
+{{
+    const double h = dt / (double)nsub;
+    switch (method) {{
+    case 0: {P}_euler(x, u, p, h, nsub); return 0;
+    case 1: {P}_rk4(x, u, p, h, nsub); return 0;
+    case 2: return {P}_theta(x, u, p, h, nsub, 1.0, work);
+    case 3: return {P}_theta(x, u, p, h, nsub, 0.5, work);
+    default: return 3;
+    }}
+}}
+"""
