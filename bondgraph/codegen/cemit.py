@@ -99,6 +99,11 @@ class _Printer(C99CodePrinter):
         super().__init__({"strict": False})
         self._names = dict(names)
         self.unknown: set[str] = set()
+        self.unsupported: set[str] = set()
+
+    def _print_not_supported(self, expr: Any) -> str:
+        self.unsupported.add(str(getattr(expr, "func", type(expr))))
+        return "__unsupported__"
 
     def _print_Symbol(self, expr: sympy.Symbol) -> str:  # noqa: N802 (sympy naming)
         got = self._names.get(expr)
@@ -106,6 +111,9 @@ class _Printer(C99CodePrinter):
             self.unknown.add(expr.name)
             return "__unknown__"
         return got
+
+    def _print_AppliedUndef(self, expr: Any) -> str:  # noqa: N802
+        return self._print_not_supported(expr)  # never print a user-named function as code
 
     def _print_Pi(self, expr: Any) -> str:  # noqa: N802
         return "3.141592653589793238462643383279502884"  # M_PI is not in strict C99
@@ -155,8 +163,8 @@ def _body(exprs: Sequence[sympy.Expr], target: str, names: Mapping[sympy.Symbol,
         raise CodegenError(f"system {system_name!r}: the {what} uses {sorted(pr.unknown)}, "
                            "which are not states, inputs or parameters; declare them as "
                            "Parameters or Inputs of the model")
-    if pr._not_supported:
-        bad = sorted({type(e).__name__ for e in pr._not_supported})
+    if pr.unsupported:
+        bad = sorted(pr.unsupported)
         raise CodegenError(f"system {system_name!r}: the {what} uses {bad}, which have no C99 "
                            "equivalent in the printer; rewrite them with elementary functions")
     return "\n".join(lines)
