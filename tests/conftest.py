@@ -1,0 +1,42 @@
+"""Shared test fixtures: the Modelica Standard Library reference results."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pytest
+
+MSL_DIR = Path(__file__).resolve().parents[2] / "shared" / "msl-reference"
+
+
+def load_msl(case: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Time and signals of one reference case (e.g. ``"Mechanics.Rotational.Examples.First"``).
+
+    The CSV repeats a row at event instants (left and right limits); only the first row of each
+    time stamp is kept, so the time axis is strictly increasing. The signals listed in the case's
+    ``comparisonSignals.txt`` are returned by name.
+    """
+    folder = MSL_DIR / case
+    names = [s.strip() for s in (folder / "comparisonSignals.txt").read_text().splitlines()
+             if s.strip()]
+    (csv_path,) = folder.glob("*.csv")
+    with csv_path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    header = [h.strip().strip('"') for h in rows[0]]
+    data = np.array(rows[1:], dtype=float)
+    t, first = np.unique(data[:, 0], return_index=True)
+    data = data[first]
+    cols = {h: data[:, j] for j, h in enumerate(header)}
+    assert names[0] == "time"
+    return t, {n: cols[n] for n in names[1:]}
+
+
+@pytest.fixture(scope="session")
+def msl_reference() -> Callable[[str], tuple[np.ndarray, dict[str, np.ndarray]]]:
+    """``msl_reference(case) -> (t, {signal: values})``; skips if the data are missing."""
+    if not MSL_DIR.is_dir():
+        pytest.skip(f"MSL reference data not found at {MSL_DIR}")
+    return load_msl
