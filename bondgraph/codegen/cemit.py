@@ -244,10 +244,10 @@ class CFunctions:
                                f"{c_identifier(prefix)!r}")
         qual = "static inline " if static else ""
         out = []
-        for kind, body in (("rhs", self.rhs_body), ("outputs", self.outputs_body),
-                           ("jac", self.jac_body)):
+        for kind, body, res in (("rhs", self.rhs_body, "dx"), ("outputs", self.outputs_body, "y"),
+                                ("jac", self.jac_body, "jac")):
             sig = SIGNATURES[kind].format(prefix=prefix)
-            out.append(f"{qual}{sig}\n{{\n    (void)x; (void)u; (void)p;\n"
+            out.append(f"{qual}{sig}\n{{\n    (void)x; (void)u; (void)p; (void){res};\n"
                        + "".join(f"    {ln}\n" for ln in body.splitlines()) + "}\n")
         return "\n".join(out)
 
