@@ -163,6 +163,9 @@ class ODESystem:
         p = np.array([q.value for q in self.parameters], dtype=float)
         for k, v in (overrides or {}).items():
             i = self.parameter_index(k)
+            if isinstance(v, (str, bytes)):
+                raise ParameterError(f"parameter {self.parameters[i].name!r}: value {v!r} is a "
+                                     "string, not a number; give a float")
             try:
                 val = float(v)
             except (TypeError, ValueError):

@@ -119,6 +119,9 @@ def as_signal(value: Any, name: str) -> Signal:
         return TimeFunction(value, name)
     if isinstance(value, tuple) and len(value) == 2:
         return Sampled(value[0], value[1], name=name)
+    if isinstance(value, (str, bytes)):
+        raise InputError(f"input {name!r}: got the string {value!r}; give a number, a function "
+                         "of time or a Sampled signal (text never becomes a value)")
     try:
         v = float(value)
     except (TypeError, ValueError):

@@ -75,6 +75,9 @@ class Parameter(_Arithmetic):
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ParameterError(f"parameter name must be a non-empty string, got {self.name!r}")
+        if isinstance(self.value, (str, bytes)):
+            raise ParameterError(f"parameter {self.name!r}: value {self.value!r} is a string, not "
+                                 "a number; give a float (text never becomes a value)")
         try:
             v = float(self.value)
         except (TypeError, ValueError):

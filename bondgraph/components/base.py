@@ -119,6 +119,9 @@ def check_value(owner: Component, role: str, value: Any, unit: str, *, positive:
         return
     elif isinstance(value, (int, float)) and not isinstance(value, bool):
         v = float(value)
+    elif isinstance(value, (str, bytes)):
+        raise ParameterError(f"{type(owner).__name__} {owner.name!r}: {role} = {value!r} is a "
+                             f"string, not a number [{unit}]; give a float or a Parameter")
     else:
         as_expr(value)  # refuses strings with a clear message
         return
