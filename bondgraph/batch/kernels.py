@@ -134,7 +134,7 @@ def run_chunk(system: "ODESystem", plan: Plan, values: Mapping[str, np.ndarray],
     if plan.vectorise:
         data = _vectorised(system, plan, values, n, progress)
         ok = np.all(np.isfinite(data), axis=(1, 2))
-        msgs = tuple((start + i, "the solution became non-finite (diverged); reduce dt or "
+        msgs = tuple((start + int(i), "the solution became non-finite (diverged); reduce dt or "
                       "raise substeps") for i in np.flatnonzero(~ok))
         return ChunkResult(start, data, ok, msgs)
     data = np.full((n, len(plan.signals), plan.t_eval.size), np.nan)

@@ -256,9 +256,11 @@ def _model_description(system: "ODESystem", mid: str, guid: str,
     flags = dict(modelIdentifier=mid, canGetAndSetFMUstate="true", canSerializeFMUstate="true",
                  canNotUseMemoryManagementFunctions="true",
                  providesDirectionalDerivative="false")
-    me = ET.SubElement(root, "ModelExchange", completedIntegratorStepNotNeeded="true", **flags)
-    cs = ET.SubElement(root, "CoSimulation", canHandleVariableCommunicationStepSize="true",
-                       canInterpolateInputs="false", maxOutputDerivativeOrder="0", **flags)
+    me = ET.SubElement(root, "ModelExchange",
+                       attrib={**flags, "completedIntegratorStepNotNeeded": "true"})
+    cs = ET.SubElement(root, "CoSimulation", attrib={
+        **flags, "canHandleVariableCommunicationStepSize": "true",
+        "canInterpolateInputs": "false", "maxOutputDerivativeOrder": "0"})
     for el in (me, cs):
         ET.SubElement(ET.SubElement(el, "SourceFiles"), "File", name=f"{mid}.c")
     units = sorted({v.unit for v in variables if v.unit})
@@ -280,8 +282,8 @@ def _model_description(system: "ODESystem", mid: str, guid: str,
                      variability=v.variability)
         if v.initial is not None and v.causality != "input":
             attrs["initial"] = v.initial
-        sv = ET.SubElement(mv, "ScalarVariable", **attrs)
-        real = {}
+        sv = ET.SubElement(mv, "ScalarVariable", attrib=attrs)
+        real: dict[str, str] = {}
         if v.start is not None:
             real["start"] = _fmt(v.start)
         if v.unit:
@@ -290,7 +292,7 @@ def _model_description(system: "ODESystem", mid: str, guid: str,
             real["derivative"] = str(v.derivative_of)
         if k in nominals:
             real["nominal"] = _fmt(nominals[k])
-        ET.SubElement(sv, "Real", **real)
+        ET.SubElement(sv, "Real", attrib=real)
     root.append(structure)
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
@@ -402,7 +404,7 @@ def export_fmu(system: "ODESystem", path: str | os.PathLike[str], *,
     xvec = system.state_vector(x0).tolist()
     uvec = system.input_vector(inputs).tolist()
     tun = set(system.parameter_names) if tunable is True else (
-        set() if tunable is False else _names(tunable, system))  # type: ignore[arg-type]
+        set() if tunable is False else _names(tunable, system))
     nom = [1.0] * system.n_states
     for k, v in (nominals or {}).items():
         if not float(v) > 0:
