@@ -214,3 +214,26 @@ def test_modes_parameters_and_fmu_state(stage_fmu):
     with pytest.raises(Exception, match="Failed to instantiate"):
         bad.instantiate()
     shutil.rmtree(unzip, ignore_errors=True)
+
+
+@needs_gcc
+def test_model_without_states(tmp_path):
+    """A purely algebraic model (a resistor across a source) exports, validates and runs."""
+    from bondgraph import Input
+    from bondgraph.components import CurrentSensor, Ground, Model, Resistor, VoltageSource
+    m = Model("divider")
+    src = m.add(VoltageSource("src", v=Input("V")))
+    g = m.add(Ground("gnd"))
+    r = m.add(Resistor("R1", R=10.0))
+    amm = m.add(CurrentSensor("amm"))
+    m.connect(src.p, amm.p)
+    m.connect(amm.n, r.p)
+    m.connect(r.n, src.n, g.p)
+    ex = export_fmu(m.compile(), tmp_path / "divider.fmu")
+    fmpy = _fmpy()
+    from fmpy.validation import validate_fmu
+    assert validate_fmu(str(ex.path)) == []
+    for kind in ("ModelExchange", "CoSimulation"):
+        res = fmpy.simulate_fmu(str(ex.path), fmi_type=kind, stop_time=1.0,
+                                start_values={"V": 5.0, "R1.R": 20.0})
+        np.testing.assert_allclose(res["amm.i"], 0.25, rtol=1e-15)

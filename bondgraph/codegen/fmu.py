@@ -239,6 +239,9 @@ def _structure(system: "ODESystem", variables: list[FmuVariable], exposed: list[
              for k in exposed]
     for idx, d in sorted(rows):
         ET.SubElement(init, "Unknown", index=str(idx), dependencies=d)
+    for el in list(ms):  # the schema wants no empty lists
+        if len(el) == 0:
+            ms.remove(el)
     return ms
 
 
