@@ -24,7 +24,7 @@ import sympy
 if TYPE_CHECKING:  # pragma: no cover
     from .odesystem import ODESystem, ParamKey
 
-__all__ = ["NumericFunctions", "numeric_functions", "BoundModel"]
+__all__ = ["NumericFunctions", "numeric_functions", "BoundModel", "AffineSplit", "affine_split"]
 
 
 
@@ -97,6 +97,59 @@ def numeric_functions(system: "ODESystem") -> NumericFunctions:
     return nf
 
 
+_AFFINE_MIN_STATES = 16  # below this, one scalar lambdified call beats a matrix product
+
+
+@dataclass(frozen=True)
+class AffineSplit:
+    """``f(x, u, p) = A(p) x + r(x, u, p)``: the part of the rhs linear in the states.
+
+    ``A`` holds every coefficient that depends on parameters only (the junction structure and
+    linear elements of a model), so large, mostly linear models evaluate as one sparse product
+    plus the few nonlinear or input-driven remainder terms.
+    """
+
+    index: tuple[tuple[int, int], ...]
+    coeffs: Callable[..., list[float]]
+    rest_rows: tuple[int, ...]
+    rest: Callable[..., list[float]]
+
+
+def affine_split(system: "ODESystem") -> AffineSplit:
+    """Split the rhs into its state-linear, parameter-only part and a remainder."""
+    fns = numeric_functions(system)  # the split is cached beside the lambdified functions
+    cache = fns.__dict__.get("_affine_split")
+    if cache is not None:
+        return cache
+    xs = set(system.state_symbols)
+    us = set(system.input_symbols)
+    col = {s: j for j, s in enumerate(system.state_symbols)}
+    index: list[tuple[int, int]] = []
+    coeffs: list[sympy.Expr] = []
+    rest_rows: list[int] = []
+    rest: list[sympy.Expr] = []
+    for i, f in enumerate(system.rhs):
+        linear: dict[sympy.Symbol, sympy.Expr] = {}
+        for s in f.free_symbols & xs:
+            d = sympy.diff(f, s)
+            if not (d.free_symbols & (xs | us)):
+                linear[s] = d
+        r = f.xreplace({s: sympy.Integer(0) for s in linear}) if linear else f
+        for s, d in linear.items():
+            if d != 0:
+                index.append((i, col[s]))
+                coeffs.append(d)
+        if r != 0:
+            rest_rows.append(i)
+            rest.append(r)
+    args = (list(system.state_symbols), list(system.input_symbols),
+            list(system.parameter_symbols))
+    sp = AffineSplit(tuple(index), _lambdify(args[2:], coeffs, _MATH), tuple(rest_rows),
+                     _lambdify(args, rest, _MATH))
+    object.__setattr__(fns, "_affine_split", sp)
+    return sp
+
+
 @dataclass(frozen=True)
 class BoundModel:
     """A system with its parameters fixed to numbers: fast ``f(x, u)`` for solvers and steppers.
@@ -125,10 +178,27 @@ class BoundModel:
         object.__setattr__(self, "p", p)
         object.__setattr__(self, "_plist", p.tolist())
         object.__setattr__(self, "_fns", numeric_functions(self.system))
+        if self.system.n_states >= _AFFINE_MIN_STATES:
+            import scipy.sparse
+            sp = affine_split(self.system)
+            n = self.system.n_states
+            vals = sp.coeffs(self._plist) if sp.index else []
+            ij = np.array(sp.index, dtype=int).reshape(-1, 2)
+            A = scipy.sparse.csr_matrix((np.asarray(vals, dtype=float), (ij[:, 0], ij[:, 1])),
+                                        shape=(n, n))
+            object.__setattr__(self, "_matrix", (A, np.array(sp.rest_rows, dtype=int), sp.rest))
 
     def rhs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``dx/dt`` at state ``x`` and input ``u``."""
-        return np.array(self._fns.rhs_scalar(x.tolist(), u.tolist(), self._plist), dtype=float)
+        mat = self.__dict__.get("_matrix")
+        if mat is None:
+            return np.array(self._fns.rhs_scalar(x.tolist(), u.tolist(), self._plist),
+                            dtype=float)
+        A, rows, rest = mat
+        out = A @ x
+        if rows.size:
+            out[rows] += rest(x.tolist(), u.tolist(), self._plist)
+        return out
 
     def rhs_list(self, x: list[float], u: list[float]) -> list[float]:
         """``dx/dt`` on plain lists (no numpy): the cheapest call for tiny systems."""
