@@ -300,6 +300,10 @@ def _submit_all(ex: Executor, system: "ODESystem", plan: Plan, cases: Cases,
                          "(not lambdas or closures), or use a Sampled signal") from None
     futures: dict[Future[ChunkResult], range] = {
         ex.submit(run_chunk_bytes, blob, plan, _slice(cases, c), c.start): c for c in chunks}
-    for fut in as_completed(futures):
-        take(fut.result())
-        bar.update(len(futures[fut]))
+    try:
+        for fut in as_completed(futures):
+            take(fut.result())
+            bar.update(len(futures[fut]))
+    finally:  # on an error or an interrupt, do not leave queued chunks running
+        for fut in futures:
+            fut.cancel()
