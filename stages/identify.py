@@ -1,0 +1,432 @@
+"""Friction identification from constant-voltage runs (Section 3.2 of the paper).
+
+The procedure, as the paper describes it:
+
+1. apply a constant voltage ``V`` to the motor (several levels, both directions; low levels for
+   the breakaway, or a slow ramp) and log the motor encoder at 1 kHz;
+2. convert counts to carriage position and fit a smoothing spline to it
+   (:func:`scipy.interpolate.make_smoothing_spline`, smoothing chosen by generalised
+   cross-validation); its derivative is the velocity;
+3. compute the torque at the screw with Eq. (5), ``T = Ka Kg (V - Kb Kg dtheta/dt) / R``
+   (current assumed constant, so the inductance drops out);
+4. at the end of each run the carriage moves steadily, so the friction torque equals ``T``: fit,
+   per direction, a straight line ``|T| = Tc + b |v|`` through the terminal points above the
+   static band (the viscous slope and Coulomb level), and take the static (breakaway) torque from
+   the runs that stayed at rest and the ones that moved (a bracket) or, better, from a slow ramp.
+
+Torques are at the screw [N*m] (what Eq. (5) gives: the gear output), velocities at the carriage
+[m/s]; plots use mm/s like Fig. 2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from .errors import StageError
+from .logs import StageLog
+
+__all__ = ["IdentificationError", "Drive", "RunAnalysis", "DirectionFriction",
+           "FrictionIdentification", "smooth_velocity", "analyse_run", "identify_friction",
+           "rise_and_settling"]
+
+
+class IdentificationError(StageError, ValueError):
+    """The logs cannot be identified from (too few runs, no motion, wrong drive constants)."""
+
+
+@dataclass(frozen=True)
+class Drive:
+    """The drive constants Eq. (5) needs, and the encoder-to-carriage kinematics.
+
+    Parameters
+    ----------
+    Ka : float
+        Motor torque constant [N*m/A].
+    Kb : float
+        Motor back-EMF constant [V*s/rad].
+    Kg : float
+        Gear ratio (motor turns per screw turn) [-].
+    R : float
+        Armature resistance (motor + driver) [Ohm].
+    lead : float
+        Screw lead, carriage travel per screw turn [m].
+    counts_per_rev : int
+        Encoder counts per *motor* revolution (500 PPR x 4 = 2000) [-].
+    """
+
+    Ka: float
+    Kb: float
+    Kg: float
+    R: float
+    lead: float
+    counts_per_rev: int = 2000
+
+    def __post_init__(self) -> None:
+        for n in ("Ka", "Kb", "Kg", "R", "lead", "counts_per_rev"):
+            v = getattr(self, n)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise IdentificationError(f"Drive: {n} must be a positive number, got {v!r}")
+
+    @classmethod
+    def from_params(cls, params: Any, counts_per_rev: int = 2000) -> "Drive":
+        """The drive of a :class:`~stages.params.StageParams` (its Ka, Kb, Kg, R and lead)."""
+        return cls(float(params.Ka), float(params.Kb), float(params.Kg), float(params.R),
+                   float(params.lead), counts_per_rev)
+
+    @property
+    def metres_per_count(self) -> float:
+        """Carriage travel per encoder count [m]."""
+        return self.lead / (self.counts_per_rev * self.Kg)
+
+    @property
+    def screw_rad_per_metre(self) -> float:
+        """Screw angle per carriage travel, ``2 pi / lead`` [rad/m]."""
+        return 2.0 * math.pi / self.lead
+
+    def torque(self, voltage: Any, velocity: Any) -> np.ndarray:
+        """Eq. (5): torque at the screw [N*m] from voltage [V] and carriage velocity [m/s]."""
+        w_screw = np.asarray(velocity, dtype=float) * self.screw_rad_per_metre
+        return self.Ka * self.Kg * (np.asarray(voltage, dtype=float)
+                                    - self.Kb * self.Kg * w_screw) / self.R
+
+
+def smooth_velocity(t: Any, x: Any, lam: float | None = None, *, window: float = 3.16e-3
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Smoothing-spline position and velocity.
+
+    Parameters
+    ----------
+    t : array_like
+        Time [s], increasing.
+    x : array_like
+        Position [m] (quantised, noisy).
+    lam : float, optional
+        Smoothing parameter of :func:`scipy.interpolate.make_smoothing_spline` [s^3]; default
+        ``window**4 / dt``, a spline whose equivalent kernel is about ``window`` wide.
+        Generalised cross-validation (``make_smoothing_spline(lam=None)``) is slow and, on
+        quantised data with count jitter, sometimes picks far too little smoothing, so a fixed
+        bandwidth is the default.
+    window : float
+        Smoothing bandwidth [s] (default 3.16 ms: much shorter than the ~30 ms mechanical time
+        constant, much longer than the 1 ms sample interval).
+
+    Returns
+    -------
+    x_smooth, v : ndarray
+        Smoothed position [m] and its derivative [m/s] at ``t``.
+    """
+    from scipy.interpolate import make_smoothing_spline
+
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    if lam is None:
+        lam = window ** 4 / float(np.median(np.diff(t)))
+    # positions are ~1e-3 m: fit in micrometres so the GCV criterion is well scaled
+    spl = make_smoothing_spline(t, x * 1e6, lam=lam)
+    return spl(t) * 1e-6, spl.derivative()(t) * 1e-6
+
+
+def rise_and_settling(t: np.ndarray, v: np.ndarray, v_final: float, *, rise: float = 0.7,
+                      band: float = 0.02) -> tuple[float, float]:
+    """Time to reach ``rise`` of ``v_final``, and the settling time into ``+-band * |v_final|``.
+
+    Times are measured from ``t[0]`` [s]; NaN if never reached.
+    """
+    t = np.asarray(t, dtype=float) - float(t[0])
+    v = np.asarray(v, dtype=float)
+    if v_final == 0:
+        return math.nan, math.nan
+    frac = v / v_final
+    hit = np.flatnonzero(frac >= rise)
+    t_rise = float(t[hit[0]]) if hit.size else math.nan
+    outside = np.flatnonzero(np.abs(v - v_final) > band * abs(v_final))
+    if outside.size == 0:
+        t_settle = 0.0
+    elif outside[-1] == t.size - 1:
+        t_settle = math.nan
+    else:
+        t_settle = float(t[outside[-1] + 1])
+    return t_rise, t_settle
+
+
+@dataclass(frozen=True)
+class RunAnalysis:
+    """One analysed run.
+
+    Attributes
+    ----------
+    name : str
+    voltage : float
+        Mean applied voltage [V] (for a ramp: the voltage at breakaway).
+    kind : str
+        ``"moving"`` (reached a steady velocity), ``"stationary"`` (stayed within the encoder
+        noise) or ``"ramp"`` (voltage swept to find breakaway).
+    terminal_velocity : float
+        Mean velocity over the steady part [m/s] (0 if stationary).
+    terminal_torque : float
+        Mean Eq. (5) torque over the steady part [N*m].
+    breakaway_torque : float
+        For a ramp: the torque when motion started [N*m]; NaN otherwise.
+    t_rise : float
+        Time to 70 % of the terminal velocity [s].
+    t_settle : float
+        Settling time into 2 % of the terminal velocity [s].
+    t, x, v, torque : ndarray
+        Samples: time [s], smoothed position [m], velocity [m/s], Eq. (5) torque [N*m].
+    """
+
+    name: str
+    voltage: float
+    kind: str
+    terminal_velocity: float
+    terminal_torque: float
+    breakaway_torque: float
+    t_rise: float
+    t_settle: float
+    t: np.ndarray = field(repr=False)
+    x: np.ndarray = field(repr=False)
+    v: np.ndarray = field(repr=False)
+    torque: np.ndarray = field(repr=False)
+
+
+def analyse_run(log: StageLog, drive: Drive, *, steady_fraction: float = 0.35,
+                move_counts: int = 8, lam: float | None = None) -> RunAnalysis:
+    """Analyse one constant-voltage (or ramp) run.
+
+    Parameters
+    ----------
+    log : StageLog
+        The run, starting at rest.
+    drive : Drive
+        Motor, gear and encoder constants.
+    steady_fraction : float
+        Final fraction of the run averaged for the terminal velocity and torque.
+    move_counts : int
+        Counts of travel above which the carriage is taken to have moved (above the noise).
+    lam : float, optional
+        Spline smoothing parameter (default: see :func:`smooth_velocity`).
+    """
+    if not 0 < steady_fraction < 1:
+        raise IdentificationError("steady_fraction must be in (0, 1)")
+    c = log.counts - log.counts[0]
+    x = c * drive.metres_per_count
+    V = log.voltage
+    span = float(np.ptp(V))
+    ramp = span > 0.05 * max(float(np.max(np.abs(V))), 1e-9) and span > 0.05
+    moved = int(np.max(np.abs(c))) > move_counts
+    if not moved:
+        zero = np.zeros_like(log.t)
+        return RunAnalysis(log.name, float(np.mean(V)), "stationary", 0.0,
+                           float(np.mean(drive.torque(V, 0.0))), math.nan, math.nan, math.nan,
+                           log.t, x, zero, drive.torque(V, zero))
+    xs, v = smooth_velocity(log.t, x, lam)
+    T = drive.torque(V, v)
+    if ramp:
+        k_move = int(np.flatnonzero(np.abs(c) > move_counts)[0])
+        still = np.flatnonzero(np.abs(c[:k_move]) <= 1)
+        k0 = int(still[-1]) if still.size else 0
+        t_break = float(log.t[k0])
+        return RunAnalysis(log.name, float(V[k0]), "ramp", math.nan, math.nan,
+                           float(drive.torque(V[k0], 0.0)), math.nan, t_break, log.t, xs, v, T)
+    n0 = int(round((1 - steady_fraction) * log.n))
+    v_end = float(np.mean(v[n0:]))
+    T_end = float(np.mean(T[n0:]))
+    t_rise, t_settle = rise_and_settling(log.t, v, v_end)
+    return RunAnalysis(log.name, float(np.mean(V)), "moving", v_end, T_end, math.nan,
+                       t_rise, t_settle, log.t, xs, v, T)
+
+
+@dataclass(frozen=True)
+class DirectionFriction:
+    """Friction for one direction of motion, as magnitudes at the screw.
+
+    Attributes
+    ----------
+    static : float
+        Breakaway (static) torque [N*m].
+    coulomb : float
+        Intercept of the viscous line at zero velocity [N*m].
+    viscous : float
+        Slope of the friction torque with carriage velocity [N*m*s/m].
+    static_bracket : (float, float)
+        Largest torque that did not move the carriage and smallest that did [N*m]
+        (NaN where no such run).
+    n_points : int
+        Terminal points used for the viscous line.
+    """
+
+    static: float
+    coulomb: float
+    viscous: float
+    static_bracket: tuple[float, float] = (math.nan, math.nan)
+    n_points: int = 0
+
+    def torque(self, speed: Any) -> np.ndarray:
+        """Friction magnitude at carriage speed ``|v|`` [m/s] above the band [N*m]."""
+        return self.coulomb + self.viscous * np.abs(np.asarray(speed, dtype=float))
+
+
+@dataclass(frozen=True)
+class FrictionIdentification:
+    """The identified friction curve and the runs it came from.
+
+    Attributes
+    ----------
+    positive, negative : DirectionFriction
+        Magnitudes for motion in the positive and the negative direction.
+    band : float
+        Static band [m/s]: terminal points below it were not used for the viscous lines.
+    runs : tuple of RunAnalysis
+    drive : Drive
+    """
+
+    positive: DirectionFriction
+    negative: DirectionFriction
+    band: float
+    runs: tuple[RunAnalysis, ...]
+    drive: Drive
+
+    def torque(self, v: Any) -> np.ndarray:
+        """Friction torque opposing motion at carriage velocity ``v`` [m/s], signed [N*m].
+
+        Inside the static band the curve is flat at the static level, as in Fig. 2a.
+        """
+        v = np.asarray(v, dtype=float)
+        out = np.zeros_like(v)
+        for d, sgn in ((self.positive, 1.0), (self.negative, -1.0)):
+            sel = sgn * v > 0
+            sp = np.abs(v[sel])
+            flat = max(d.static, float(d.torque(self.band)))
+            out[sel] = sgn * np.where(sp < self.band, flat, d.torque(sp))
+        return out
+
+    def carriage_forces(self, screw_ratio: float, efficiency: float) -> dict[str, float]:
+        """The friction as forces at the carriage, in the roles of :class:`StageParams`.
+
+        Eq. (5) gives the torque the gear delivers to the screw; driving a nut force ``F``
+        through a screw of ratio ``p = lead / 2 pi`` [m/rad] and efficiency ``xi`` takes
+        ``T = p F / xi``, so ``F = xi T / p`` (and a slope ``dT/dv`` becomes ``xi/p dT/dv``).
+
+        Returns
+        -------
+        dict
+            ``Fc_pos, Fs_pos, b_pos, Fc_neg, Fs_neg, b_neg`` [N, N, N*s/m].
+        """
+        k = efficiency / screw_ratio
+        out: dict[str, float] = {}
+        for tag, d in (("pos", self.positive), ("neg", self.negative)):
+            out[f"Fc_{tag}"] = k * d.coulomb
+            out[f"Fs_{tag}"] = k * max(d.static, d.coulomb)
+            out[f"b_{tag}"] = k * d.viscous
+        return out
+
+    def table(self) -> str:
+        """Markdown table of the identified parameters."""
+        rows = ["| direction | static [N*m] | Coulomb [N*m] | viscous [N*m*s/m] | points |",
+                "| --- | --- | --- | --- | --- |"]
+        for name, d in (("positive", self.positive), ("negative", self.negative)):
+            rows.append(f"| {name} | {d.static:.4g} | {d.coulomb:.4g} | {d.viscous:.4g} | "
+                        f"{d.n_points} |")
+        return "\n".join(rows)
+
+    def plot(self, ax: Any = None, *, samples: bool = True) -> Any:
+        """Fig. 2a: friction torque against carriage velocity [mm/s]."""
+        import matplotlib.pyplot as plt
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6, 4))
+        if samples:
+            for r in self.runs:
+                if r.kind != "stationary":
+                    ax.plot(r.v * 1e3, r.torque, ".", ms=1, color="0.75", zorder=1)
+        mov = [r for r in self.runs if r.kind == "moving"]
+        ax.plot([r.terminal_velocity * 1e3 for r in mov], [r.terminal_torque for r in mov], "o",
+                color="C0", label="terminal points (Eq. 5)", zorder=3)
+        st = [r for r in self.runs if r.kind in ("stationary", "ramp")]
+        if st:
+            ax.plot([0.0] * len(st), [r.terminal_torque if r.kind == "stationary" else
+                                      r.breakaway_torque for r in st], "x", color="C3",
+                    label="at rest / breakaway", zorder=3)
+        vmax = max([abs(r.terminal_velocity) for r in mov] + [3 * self.band])
+        vv = np.linspace(-1.05 * vmax, 1.05 * vmax, 801)
+        vv = vv[vv != 0]
+        ax.plot(vv[vv > 0] * 1e3, self.torque(vv[vv > 0]), "-", color="C1",
+                label="identified friction", zorder=2)
+        ax.plot(vv[vv < 0] * 1e3, self.torque(vv[vv < 0]), "-", color="C1", zorder=2)
+        for s in (-1, 1):
+            ax.axvline(s * self.band * 1e3, color="0.5", ls=":", lw=0.8)
+        ax.set_xlabel("carriage velocity [mm/s]")
+        ax.set_ylabel("torque at the screw [N m]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        return ax
+
+
+def _line(vs: np.ndarray, Ts: np.ndarray, where: str) -> tuple[float, float]:
+    if vs.size < 2:
+        raise IdentificationError(
+            f"{where}: {vs.size} steady run(s) above the static band; at least 2 at different "
+            "voltages are needed for the viscous line (add runs at higher voltages)")
+    A = np.column_stack([np.ones_like(vs), vs])
+    (c0, b), *_ = np.linalg.lstsq(A, Ts, rcond=None)
+    return float(c0), float(b)
+
+
+def identify_friction(logs: Sequence[StageLog], drive: Drive, *, band: float = 2.5e-3,
+                      steady_fraction: float = 0.35, move_counts: int = 8,
+                      lam: float | None = None) -> FrictionIdentification:
+    """Identify the asymmetric friction curve from constant-voltage (and ramp) runs.
+
+    Parameters
+    ----------
+    logs : sequence of StageLog
+        Runs from rest: constant voltages of both signs (the paper uses +-24, 19.2, 14.4, 9.6,
+        4.8, 2.4 V), optionally low voltages that do not move the carriage and slow ramps.
+    drive : Drive
+        Motor constants and kinematics for Eq. (5).
+    band : float
+        Static band [m/s] (2.5 mm/s in the paper): slower terminal points are not used for the
+        viscous line.
+    steady_fraction, move_counts, lam :
+        See :func:`analyse_run`.
+
+    Returns
+    -------
+    FrictionIdentification
+
+    Examples
+    --------
+    >>> fid = identify_friction([read_log(p) for p in paths], drive)   # doctest: +SKIP
+    >>> print(fid.table())                                              # doctest: +SKIP
+    """
+    if not logs:
+        raise IdentificationError("identify_friction: no logs given")
+    if not band >= 0:
+        raise IdentificationError(f"band must be >= 0 m/s, got {band}")
+    runs = tuple(analyse_run(lg, drive, steady_fraction=steady_fraction,
+                             move_counts=move_counts, lam=lam) for lg in logs)
+    dirs = []
+    for sgn, label in ((1.0, "positive"), (-1.0, "negative")):
+        mov = [r for r in runs if r.kind == "moving" and sgn * r.terminal_velocity > band]
+        vs = np.array([abs(r.terminal_velocity) for r in mov])
+        Ts = np.array([sgn * r.terminal_torque for r in mov])
+        c0, b = _line(vs, Ts, f"{label} direction")
+        rest = [sgn * r.terminal_torque for r in runs
+                if r.kind == "stationary" and sgn * r.voltage > 0]
+        moving0 = [sgn * drive.torque(r.voltage, 0.0) for r in runs
+                   if r.kind == "moving" and sgn * r.terminal_velocity > 0]
+        lo = max(rest) if rest else math.nan
+        hi = min(moving0) if moving0 else math.nan
+        ramps = [sgn * r.breakaway_torque for r in runs
+                 if r.kind == "ramp" and sgn * r.voltage > 0]
+        if ramps:
+            static = float(np.median(ramps))
+        elif math.isfinite(lo) and math.isfinite(hi):
+            static = 0.5 * (lo + hi)
+        else:
+            static = max(c0, lo) if math.isfinite(lo) else c0
+        dirs.append(DirectionFriction(static, c0, b, (lo, hi), len(mov)))
+    return FrictionIdentification(dirs[0], dirs[1], band, runs, drive)
