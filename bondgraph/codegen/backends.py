@@ -32,16 +32,20 @@ from enum import Enum
 from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
+import sympy
 
 from ..errors import SimulationError
 from ..numeric import numeric_functions
 from ..stepper import Method, Stepper
-from .cemit import CodegenError, emit_c
-from .cffi_build import DEFAULT_FLAGS, CompiledModule, CompilerUnavailableError, compile_module
-from .csteps import METHOD_CODES, step_functions, work_size
+from .cemit import CodegenError
+from .cffi_build import DEFAULT_FLAGS, CompilerUnavailableError
+from .cmodule import _c_source, c_module
+from .csteps import METHOD_CODES, work_size
+from .hoist import hoist
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..odesystem import ODESystem
+    from .cffi_build import CompiledModule
 
 __all__ = ["Backend", "CodegenWarning", "FixedStepResult", "NumpyBackend", "CBackend",
            "make_backend", "c_module"]
@@ -81,94 +85,6 @@ class FixedStepResult:
     t: np.ndarray
     x: np.ndarray
     y: np.ndarray
-
-
-def _c_source(system: "ODESystem", *, extras: bool = True) -> tuple[str, str]:
-    """C source (and cffi declarations) of the module: functions, steppers and, with ``extras``,
-    the loops over steps and samples."""
-    cf = emit_c(system)
-    n = max(cf.n_states, 1)
-    src = ["#include <math.h>", "#include <stdlib.h>", cf.argument_comment(),
-           cf.definitions("bg", static=True), step_functions(cf, "bg")]
-    if not extras:
-        return "\n".join(src), ""
-    src.append(f"""
-static double bg_rhs_loop(long n, const double *x, const double *u, const double *p, double *dx)
-{{
-    double xt[{n}], acc = 0.0;
-    for (int i = 0; i < {cf.n_states}; ++i) xt[i] = x[i];
-    for (long k = 0; k < n; ++k) {{
-        bg_rhs(xt, u, p, dx);
-        for (int i = 0; i < {cf.n_states}; ++i) xt[i] = x[i] + 1e-30 * dx[i];
-    }}
-    for (int i = 0; i < {cf.n_states}; ++i) acc += dx[i];
-    return acc;
-}}
-
-static void bg_rhs_batch(long N, const double *X, const double *U, long su, const double *P,
-                         long sp, double *DX)
-{{
-    for (long k = 0; k < N; ++k)
-        bg_rhs(X + k * {cf.n_states}, U + k * su, P + k * sp, DX + k * {cf.n_states});
-}}
-
-static int bg_simulate(int method, const double *x0, const double *U, long su, const double *p,
-                       double dt, long nsub, long nsteps, double *X, double *Y, int want_y)
-{{
-    double *work = (method >= 2) ? (double *)malloc(sizeof(double) * bg_WORK + 1) : NULL;
-    if (method >= 2 && work == NULL) return 4;
-    for (int i = 0; i < {cf.n_states}; ++i) X[i] = x0[i];
-    int st = 0;
-    for (long k = 0; k < nsteps && st == 0; ++k) {{
-        double *xk = X + (k + 1) * {cf.n_states};
-        for (int i = 0; i < {cf.n_states}; ++i) xk[i] = xk[i - {cf.n_states}];
-        if (want_y) bg_outputs(xk - {cf.n_states}, U + k * su, p, Y + k * {cf.n_outputs});
-        st = bg_step(method, xk, U + k * su, p, dt, nsub, work);
-    }}
-    if (want_y && st == 0 && nsteps > 0)
-        bg_outputs(X + nsteps * {cf.n_states}, U + (nsteps - 1) * su, p,
-                   Y + nsteps * {cf.n_outputs});
-    free(work);
-    return st;
-}}
-
-static int bg_step_batch(int method, long N, double *X, const double *U, long su,
-                         const double *P, long sp, double dt, long nsub, long nsteps)
-{{
-    double *work = (method >= 2) ? (double *)malloc(sizeof(double) * bg_WORK + 1) : NULL;
-    if (method >= 2 && work == NULL) return 4;
-    int st = 0;
-    for (long k = 0; k < N && st == 0; ++k)
-        for (long s = 0; s < nsteps && st == 0; ++s)
-            st = bg_step(method, X + k * {cf.n_states}, U + k * su, P + k * sp, dt, nsub, work);
-    free(work);
-    return st;
-}}
-""")
-    cdef = """
-        void bg_rhs(const double *x, const double *u, const double *p, double *dx);
-        void bg_outputs(const double *x, const double *u, const double *p, double *y);
-        void bg_jac(const double *x, const double *u, const double *p, double *jac);
-        int bg_step(int method, double *x, const double *u, const double *p, double dt,
-                    long nsub, double *work);
-        double bg_rhs_loop(long n, const double *x, const double *u, const double *p,
-                           double *dx);
-        void bg_rhs_batch(long N, const double *X, const double *U, long su, const double *P,
-                          long sp, double *DX);
-        int bg_simulate(int method, const double *x0, const double *U, long su,
-                        const double *p, double dt, long nsub, long nsteps, double *X,
-                        double *Y, int want_y);
-        int bg_step_batch(int method, long N, double *X, const double *U, long su,
-                          const double *P, long sp, double dt, long nsub, long nsteps);
-    """
-    return "\n".join(src), cdef
-
-
-def c_module(system: "ODESystem", *, flags: tuple[str, ...] = DEFAULT_FLAGS,
-             cache: str | os.PathLike[str] | None = None) -> CompiledModule:
-    """Generate, compile (or load from the cache) the C module of ``system``."""
-    src, cdef = _c_source(system)
-    return compile_module(src, cdef, tag="bg", flags=flags, cache=cache)
 
 
 def _vec(a: Any, n: int, what: str, name: str) -> np.ndarray:
@@ -270,6 +186,23 @@ class NumpyBackend(_Base):
                    "the parameter batch", s.name)
         return self._rhs_T(Xa.T, Ua.T, Pa.T, N).T
 
+    def _hoisted(self) -> tuple[Any, Any]:
+        """Lambdified ``q = h(p)`` and ``f(x, u, p, q)`` (parameter terms hoisted, cached)."""
+        got = self.__dict__.get("_hoist_fns")
+        if got is None:
+            s = self.system
+            derived, rewritten = hoist(list(s.rhs), s.parameter_symbols)
+            p = list(s.parameter_symbols)
+            q = [d for d, _ in derived]
+            mods = [{"Heaviside": lambda v, h0=0.5: np.heaviside(v, h0)}, "numpy"]
+            pre = sympy.lambdify((p,), [e for _, e in derived], modules=mods, cse=True,
+                                 docstring_limit=0)
+            fq = sympy.lambdify((list(s.state_symbols), list(s.input_symbols), p, q), rewritten,
+                                modules=mods, cse=True, docstring_limit=0)
+            got = (pre, fq)
+            object.__setattr__(self, "_hoist_fns", got)  # a cache, not state
+        return got
+
     def _rhs_T(self, XT: np.ndarray, UT: np.ndarray, PT: np.ndarray, N: int) -> np.ndarray:
         vals = numeric_functions(self.system).rhs_vector(XT, UT, PT)
         out = np.empty((len(vals), N))
@@ -317,7 +250,14 @@ class NumpyBackend(_Base):
             return out
         XT, UT, PT = Xa.T.copy(), Ua.T, Pa.T
         h = dt / substeps
-        f = self._rhs_T
+        pre, rhs_q = self._hoisted()
+        QT = [np.asarray(v, dtype=float) for v in pre(PT)]   # parameter-only terms, once
+
+        def f(XT: np.ndarray, UT: np.ndarray, PT: np.ndarray, N: int) -> np.ndarray:
+            out = np.empty((s.n_states, N))
+            for i, v in enumerate(rhs_q(XT, UT, PT, QT)):
+                out[i] = v
+            return out
         for _ in range(int(nsteps) * int(substeps)):
             k1 = f(XT, UT, PT, N)
             if method is Method.EULER:
@@ -352,24 +292,43 @@ class CTicker:
     _bufs: tuple[Any, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        ffi = self.backend.module.ffi
+        ffi, lib = self.backend.module.ffi, self.backend.module.lib
         n = self.backend.system.n_states
-        m = len(self.backend.system.inputs)
         xb = ffi.new("double[]", max(n, 1))
-        ub = ffi.new("double[]", max(m, 1))
         pb = ffi.new("double[]", self.p.tolist() or [0.0])
+        qb = ffi.new("double[]", 1 + self.backend.n_derived)
+        lib.bg_pre(pb, qb)
         wb = ffi.new("double[]", work_size(n) + 1)
-        object.__setattr__(self, "_bufs", (xb, ub, pb, wb, range(n), range(m)))
+        object.__setattr__(self, "_bufs", (xb, pb, qb, wb, METHOD_CODES[self.method], n))
+
+    @property
+    def x(self) -> Any:
+        """The state buffer advanced by :meth:`advance` (cffi ``double[]``; ``x[i]`` reads)."""
+        return self._bufs[0]
+
+    def set_state(self, x: Any) -> None:
+        """Load the state advanced by :meth:`advance`."""
+        xb, n = self._bufs[0], self._bufs[5]
+        vals = np.asarray(x, float).reshape(-1)
+        if vals.size != n:
+            raise SimulationError(f"system {self.backend.system.name!r}: the state has "
+                                  f"{vals.size} entries, expected {n}")
+        for i in range(n):
+            xb[i] = float(vals[i])
+
+    def advance(self, *u: float) -> None:
+        """Advance the internal state :attr:`x` by ``dt`` with inputs ``u`` (one float each):
+        the cheapest call from Python (no conversion of arrays)."""
+        xb, pb, qb, wb, code, _ = self._bufs
+        st = self.backend.module.lib.bg_advance(xb, pb, qb, wb, code, self.dt, self.substeps, *u)
+        if st:
+            raise SimulationError(f"system {self.backend.system.name!r}: {_STATUS[st]}")
 
     def step_list(self, x: list[float], u: list[float]) -> list[float]:
         """Advance the state ``x`` (list) by ``dt`` under the input ``u`` (list)."""
-        xb, ub, pb, wb, rn, rm = self._bufs
+        xb = self._bufs[0]
         xb[0:len(x)] = x
-        ub[0:len(u)] = u
-        st = self.backend.module.lib.bg_step(METHOD_CODES[self.method], xb, ub, pb, self.dt,
-                                             self.substeps, wb)
-        if st:
-            raise SimulationError(f"system {self.backend.system.name!r}: {_STATUS[st]}")
+        self.advance(*u)
         return self.backend.module.ffi.unpack(xb, len(x))
 
     def step(self, x: Any, u: Any) -> np.ndarray:
@@ -382,11 +341,16 @@ class CTicker:
 class CBackend(_Base):
     """Generated C compiled through cffi; see :func:`make_backend`."""
 
-    module: CompiledModule = field(repr=False, default=None)  # type: ignore[assignment]
+    module: "CompiledModule" = field(repr=False, default=None)  # type: ignore[assignment]
     kind: Backend = field(default=Backend.C, init=False)
 
     def _ptr(self, a: np.ndarray) -> Any:
         return self.module.ffi.from_buffer("double[]", a)
+
+    @property
+    def n_derived(self) -> int:
+        """Number of hoisted parameter subexpressions ``q[]`` (see :mod:`.hoist`)."""
+        return int(self.module.lib.bg_nq())
 
     def _call3(self, fn: Any, x: Any, u: Any, p: Any, nout: int) -> np.ndarray:
         x, u, p = self._xup(x, u, p)

@@ -37,6 +37,7 @@ import sympy
 from sympy.printing.c import C99CodePrinter
 
 from ..errors import BondGraphError
+from .hoist import hoist
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..odesystem import ODESystem
@@ -186,6 +187,14 @@ class CFunctions:
         ``(row, column)`` of each entry of ``jac[]`` in ``df/dx``, sorted row-major.
     state_names, input_names, parameter_names, output_names : tuple of str
         The order of the arrays, as in the system.
+    n_derived : int
+        Length of ``q[]``: parameter-only subexpressions hoisted out of ``f`` and ``df/dx``
+        (see :mod:`.hoist`).
+    pre_body : str
+        Statements writing ``q[]`` from ``p[]`` (once per parameter set).
+    rhs_q_body, jac_q_body : str
+        ``rhs_body`` and ``jac_body`` rewritten to read ``q[]`` too: the same values, fewer
+        divisions per call.
     """
 
     name: str
@@ -201,6 +210,10 @@ class CFunctions:
     input_names: tuple[str, ...]
     parameter_names: tuple[str, ...]
     output_names: tuple[str, ...]
+    n_derived: int = 0
+    pre_body: str = ""
+    rhs_q_body: str = ""
+    jac_q_body: str = ""
 
     @property
     def n_jac(self) -> int:
@@ -212,7 +225,8 @@ class CFunctions:
         """SHA-256 of the generated statements and sizes (a cache key for compiled code)."""
         h = hashlib.sha256()
         for part in (self.n_states, self.n_inputs, self.n_parameters, self.n_outputs,
-                     self.rhs_body, self.outputs_body, self.jac_body, self.jac_index):
+                     self.rhs_body, self.outputs_body, self.jac_body, self.jac_index,
+                     self.n_derived, self.pre_body, self.rhs_q_body, self.jac_q_body):
             h.update(repr(part).encode())
             h.update(b"\0")
         return h.hexdigest()
@@ -232,6 +246,10 @@ class CFunctions:
     def definitions(self, prefix: str, *, static: bool = False) -> str:
         """Complete C function definitions ``{prefix}_rhs``, ``_outputs`` and ``_jac``.
 
+        Also ``{prefix}_pre(p, q)`` and ``{prefix}_rhs_q(x, u, p, q, dx)``,
+        ``{prefix}_jac_q(x, u, p, q, jac)``: the same functions with the parameter-only
+        subexpressions ``q[]`` computed beforehand.
+
         Parameters
         ----------
         prefix : str
@@ -248,6 +266,15 @@ class CFunctions:
                                 ("jac", self.jac_body, "jac")):
             sig = SIGNATURES[kind].format(prefix=prefix)
             out.append(f"{qual}{sig}\n{{\n    (void)x; (void)u; (void)p; (void){res};\n"
+                       + "".join(f"    {ln}\n" for ln in body.splitlines()) + "}\n")
+        nq = max(self.n_derived, 1)
+        out.append(f"{qual}void {prefix}_pre(const double *p, double *q)\n{{\n"
+                   "    (void)p; (void)q;\n"
+                   + "".join(f"    {ln}\n" for ln in self.pre_body.splitlines()) + "}\n")
+        for kind, body, res in (("rhs", self.rhs_q_body, "dx"), ("jac", self.jac_q_body, "jac")):
+            out.append(f"{qual}void {prefix}_{kind}_q(const double *x, const double *u, "
+                       f"const double *p, const double q[{nq}], double *{res})\n{{\n"
+                       f"    (void)x; (void)u; (void)p; (void)q; (void){res};\n"
                        + "".join(f"    {ln}\n" for ln in body.splitlines()) + "}\n")
         return "\n".join(out)
 
@@ -286,6 +313,12 @@ def emit_c(system: "ODESystem", *, cse: bool = True) -> CFunctions:
             names[s] = f"{arr}[{i}]"
     jac = system.jacobian_entries("x")
     idx = tuple(sorted(jac))
+    jexprs = [jac[k] for k in idx]
+    derived, rewritten = hoist(list(system.rhs) + jexprs, system.parameter_symbols)
+    qnames = dict(names)
+    for k, (q, _) in enumerate(derived):
+        qnames[q] = f"q[{k}]"
+    n = system.n_states
     return CFunctions(
         name=system.name,
         n_states=system.n_states,
@@ -301,4 +334,9 @@ def emit_c(system: "ODESystem", *, cse: bool = True) -> CFunctions:
         input_names=system.input_names,
         parameter_names=system.parameter_names,
         output_names=system.output_names,
+        n_derived=len(derived),
+        pre_body=_body([e for _, e in derived], "q", names, "derived parameters", system.name,
+                       cse),
+        rhs_q_body=_body(rewritten[:n], "dx", qnames, "right-hand side", system.name, cse),
+        jac_q_body=_body(rewritten[n:], "jac", qnames, "Jacobian", system.name, cse),
     )

@@ -154,7 +154,8 @@ static int cl_run(int method, double *x, const double *p, const double *ubase,
 {{
     double ub[{max(m, 1)}];
     for (int i = 0; i < {m}; ++i) ub[i] = ubase[i];
-    double pending = 0.0, eprev = 0.0, se = 0.0, me = 0.0;
+    double pending = 0.0, eprev = 0.0, se = 0.0, me = 0.0, q[bg_NQ];
+    bg_pre(p, q);
     ub[{act}] = 0.0;
     for (long k = 0; k < nt; ++k) {{
         const double y = cl_position(x, ub, p);
@@ -175,7 +176,7 @@ static int cl_run(int method, double *x, const double *p, const double *ubase,
         ub[{act}] = a;
         if (meas) meas[k] = yq;
         if (cmd) cmd[k] = a;
-        const int st = bg_step(method, x, ub, p, dt, nsub, work);
+        const int st = bg_step_q(method, x, ub, p, q, dt, nsub, work);
         if (st) return st;
     }}
     if (xlog) for (int i = 0; i < {n}; ++i) xlog[nt * {n} + i] = x[i];
@@ -207,6 +208,8 @@ static int cl_many(int method, long R, const double *X0, long sx, const double *
 
 
 _CDEF = """
+    int bg_step(int method, double *x, const double *u, const double *p, double dt, long nsub,
+                double *work);
     int cl_run(int method, double *x, const double *p, const double *ubase, const double *ref,
                long nt, double dt, long nsub, double kp, double kd, double umin, double umax,
                double cpu, int delay, double *work, double *xlog, double *poslog, double *meas,

@@ -4,7 +4,8 @@
 earlier in the same translation unit (:meth:`CFunctions.definitions`):
 
 ``int P_step(int method, double *x, const double *u, const double *p, double dt, long nsub,
-double *work)``
+double *work)`` (and ``P_step_q`` taking the derived parameters ``q[]`` of ``P_pre``, for
+loops that reuse them)
     Advance ``x[]`` in place by ``dt`` [s] with ``nsub`` substeps under the constant input
     ``u[]``. ``method`` is one of :data:`METHOD_CODES` (Euler, RK4, implicit Euler,
     trapezoidal). ``work`` holds ``P_WORK`` doubles (``n*n + 3*n``; only the implicit methods
@@ -63,30 +64,33 @@ def step_functions(cf: CFunctions, prefix: str, *, newton_tol: float = 1e-10,
     return f"""
 #define {P}_N {n}
 #define {P}_WORK {work_size(n)}
+#define {P}_NQ {max(cf.n_derived, 1)}
 static const int {P}_jrow[{nj}] = {{{rows}}};
 static const int {P}_jcol[{nj}] = {{{cols}}};
 
-{S}void {P}_euler(double *x, const double *u, const double *p, double h, long nsub)
+{S}void {P}_euler(double *x, const double *u, const double *p, const double *q, double h,
+              long nsub)
 {{
     double k[{nd}];
     for (long s = 0; s < nsub; ++s) {{
-        {P}_rhs(x, u, p, k);
+        {P}_rhs_q(x, u, p, q, k);
         for (int i = 0; i < {n}; ++i) x[i] += h * k[i];
     }}
 }}
 
-{S}void {P}_rk4(double *x, const double *u, const double *p, double h, long nsub)
+{S}void {P}_rk4(double *x, const double *u, const double *p, const double *q, double h,
+            long nsub)
 {{
     double k1[{nd}], k2[{nd}], k3[{nd}], k4[{nd}], xt[{nd}];
     const double h2 = h / 2.0, h6 = h / 6.0;
     for (long s = 0; s < nsub; ++s) {{
-        {P}_rhs(x, u, p, k1);
+        {P}_rhs_q(x, u, p, q, k1);
         for (int i = 0; i < {n}; ++i) xt[i] = x[i] + h2 * k1[i];
-        {P}_rhs(xt, u, p, k2);
+        {P}_rhs_q(xt, u, p, q, k2);
         for (int i = 0; i < {n}; ++i) xt[i] = x[i] + h2 * k2[i];
-        {P}_rhs(xt, u, p, k3);
+        {P}_rhs_q(xt, u, p, q, k3);
         for (int i = 0; i < {n}; ++i) xt[i] = x[i] + h * k3[i];
-        {P}_rhs(xt, u, p, k4);
+        {P}_rhs_q(xt, u, p, q, k4);
         for (int i = 0; i < {n}; ++i)
             x[i] = x[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     }}
@@ -123,23 +127,23 @@ static const int {P}_jcol[{nj}] = {{{cols}}};
     return 0;
 }}
 
-{S}int {P}_theta(double *x, const double *u, const double *p, double h, long nsub,
-                     double theta, double *work)
+{S}int {P}_theta(double *x, const double *u, const double *p, const double *q, double h,
+              long nsub, double theta, double *work)
 {{
     const int n = {n};
     double *A = work, *xn = work + n * n, *g = xn + n, *f0 = g + n;
     double jv[{nj}];
     for (long s = 0; s < nsub; ++s) {{
-        {P}_rhs(x, u, p, f0);
+        {P}_rhs_q(x, u, p, q, f0);
         for (int i = 0; i < n; ++i) xn[i] = x[i] + h * f0[i];
         int ok = 0;
         for (int it = 0; it < {int(newton_maxiter)}; ++it) {{
-            {P}_rhs(xn, u, p, g);
+            {P}_rhs_q(xn, u, p, q, g);
             for (int i = 0; i < n; ++i)
                 g[i] = xn[i] - x[i] - h * (theta * g[i] + (1.0 - theta) * f0[i]);
             for (int i = 0; i < n * n; ++i) A[i] = 0.0;
             for (int i = 0; i < n; ++i) A[i * n + i] = 1.0;
-            {P}_jac(xn, u, p, jv);
+            {P}_jac_q(xn, u, p, q, jv);
             for (int k = 0; k < {cf.n_jac}; ++k)
                 A[{P}_jrow[k] * n + {P}_jcol[k]] -= h * theta * jv[k];
             if ({P}_solve(A, g)) return 2;
@@ -157,16 +161,24 @@ static const int {P}_jcol[{nj}] = {{{cols}}};
     return 0;
 }}
 
-{S}int {P}_step(int method, double *x, const double *u, const double *p, double dt,
-                    long nsub, double *work)
+{S}int {P}_step_q(int method, double *x, const double *u, const double *p, const double *q,
+                 double dt, long nsub, double *work)
 {{
     const double h = dt / (double)nsub;
     switch (method) {{
-    case 0: {P}_euler(x, u, p, h, nsub); return 0;
-    case 1: {P}_rk4(x, u, p, h, nsub); return 0;
-    case 2: return {P}_theta(x, u, p, h, nsub, 1.0, work);
-    case 3: return {P}_theta(x, u, p, h, nsub, 0.5, work);
+    case 0: {P}_euler(x, u, p, q, h, nsub); return 0;
+    case 1: {P}_rk4(x, u, p, q, h, nsub); return 0;
+    case 2: return {P}_theta(x, u, p, q, h, nsub, 1.0, work);
+    case 3: return {P}_theta(x, u, p, q, h, nsub, 0.5, work);
     default: return 3;
     }}
+}}
+
+{S}int {P}_step(int method, double *x, const double *u, const double *p, double dt,
+                    long nsub, double *work)
+{{
+    double q[{max(cf.n_derived, 1)}];
+    {P}_pre(p, q);
+    return {P}_step_q(method, x, u, p, q, dt, nsub, work);
 }}
 """

@@ -1,0 +1,69 @@
+"""Hoist parameter-only subexpressions out of equations (loop-invariant code motion, symbolic).
+
+``dx/dt = f(x, u, p)`` usually contains subexpressions of ``p`` alone (reflected inertias,
+``1 / L``, ``lead / (2 pi n)``): evaluated once per parameter set instead of once per
+right-hand-side call, they turn divisions into multiplications by constants. :func:`hoist`
+returns the derived parameters ``q = h(p)`` and the equations rewritten over ``x, u, p, q``.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable, Sequence
+
+import sympy
+
+__all__ = ["hoist"]
+
+
+def hoist(exprs: Sequence[sympy.Expr], params: Iterable[sympy.Symbol], *, prefix: str = "q_"
+          ) -> tuple[list[tuple[sympy.Symbol, sympy.Expr]], list[sympy.Expr]]:
+    """Replace maximal parameter-only subexpressions of ``exprs`` by new symbols.
+
+    Parameters
+    ----------
+    exprs : sequence of sympy.Expr
+        Equations over states, inputs and parameters.
+    params : iterable of sympy.Symbol
+        The parameter symbols.
+    prefix : str
+        Name prefix of the derived symbols (``q_0``, ``q_1``, ...).
+
+    Returns
+    -------
+    derived : list of (Symbol, Expr)
+        ``q_k = h_k(p)`` in order.
+    rewritten : list of Expr
+        ``exprs`` over ``x, u, p`` and the ``q_k``; equal to ``exprs`` after substitution.
+    """
+    pset = frozenset(params)
+    table: dict[sympy.Expr, sympy.Symbol] = {}
+
+    def name(e: sympy.Expr) -> sympy.Expr:
+        if e.is_Atom:
+            return e
+        got = table.get(e)
+        if got is None:
+            got = sympy.Symbol(f"{prefix}{len(table)}", real=True)
+            table[e] = got
+        return got
+
+    def const(e: sympy.Expr) -> bool:
+        return e.free_symbols <= pset
+
+    def rec(e: sympy.Expr) -> sympy.Expr:
+        if e.is_Atom:
+            return e
+        if const(e):
+            return name(e) if e.free_symbols else e
+        if isinstance(e, (sympy.Add, sympy.Mul)):
+            fixed = [a for a in e.args if const(a)]
+            rest = [rec(a) for a in e.args if not const(a)]
+            if fixed and any(a.free_symbols for a in fixed):
+                return e.func(name(e.func(*fixed)), *rest, evaluate=False)
+            return e.func(*fixed, *rest, evaluate=False)
+        if isinstance(e, sympy.Pow) and const(e.exp) and e.exp.free_symbols:
+            return sympy.Pow(rec(e.base), name(e.exp), evaluate=False)
+        return e.func(*[rec(a) for a in e.args])
+
+    rewritten = [rec(sympy.sympify(e)) for e in exprs]
+    return [(s, e) for e, s in table.items()], rewritten
