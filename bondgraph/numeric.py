@@ -98,6 +98,7 @@ def numeric_functions(system: "ODESystem") -> NumericFunctions:
 
 
 _AFFINE_MIN_STATES = 16  # below this, one scalar lambdified call beats a matrix product
+_DENSE_MAX_STATES = 512  # up to this, A is stored dense (2 MB), above it as CSR
 
 
 @dataclass(frozen=True)
@@ -186,6 +187,8 @@ class BoundModel:
             ij = np.array(sp.index, dtype=int).reshape(-1, 2)
             A = scipy.sparse.csr_matrix((np.asarray(vals, dtype=float), (ij[:, 0], ij[:, 1])),
                                         shape=(n, n))
+            if n <= _DENSE_MAX_STATES:  # a dense product has far less call overhead
+                A = A.toarray()
             object.__setattr__(self, "_matrix", (A, np.array(sp.rest_rows, dtype=int), sp.rest))
 
     def rhs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
