@@ -134,11 +134,14 @@ class _Assigner:
             want = (b.tail if end == TAIL else b.head).element
             have = (b.tail if cur == TAIL else b.head).element
             first = self.cause[b.index]
+            who = (f"{_kind(want)} {want.name!r} must impose" if why is want else
+                   f"{_kind(why)} {why.name!r} requires {_kind(want)} {want.name!r} to impose")
             raise _Conflict(
-                f"{_kind(why)} {why.name!r} needs {_kind(want)} {want.name!r} to impose the "
-                f"effort on bond {b.index} ({b.tail.element.name} -> {b.head.element.name}), but "
-                f"{_kind(have)} {have.name!r} already imposes it"
-                + (f" (forced by {_kind(first)} {first.name!r})" if first is not None else "")
+                f"{who} the effort on bond {b.index} ({b.tail.element.name} -> "
+                f"{b.head.element.name}), but {_kind(have)} {have.name!r} already imposes it"
+                + (f", as forced by {_kind(first)} {first.name!r}" if first is not None else "")
+                + ". Two sources (or a source and a storage element) fight over one effort or "
+                "flow: remove one, or put a resistor or a storage element between them"
             )
 
     def impose(self, el: Element, end_for: dict[int, int], cause: Element) -> None:
