@@ -86,13 +86,19 @@ class LinearSystem:
         return out
 
     def to_control(self) -> Any:
-        """The model as a python-control ``StateSpace`` (needs the ``control`` package)."""
+        """The model as a python-control ``StateSpace`` (needs the ``control`` package).
+
+        python-control refuses dots in signal names, so ``"motor.L.i"`` becomes ``"motor_L_i"``.
+        """
         try:
             import control  # type: ignore[import-not-found]
         except ImportError:
             raise BondGraphError("python-control is not installed: pip install control") from None
-        return control.ss(self.A, self.B, self.C, self.D, states=list(self.state_names),
-                          inputs=list(self.input_names), outputs=list(self.output_names))
+
+        def clean(names: tuple[str, ...]) -> list[str]:
+            return [n.replace(".", "_") for n in names]
+        return control.ss(self.A, self.B, self.C, self.D, states=clean(self.state_names),
+                          inputs=clean(self.input_names), outputs=clean(self.output_names))
 
 
 def linearize_symbolic(system: "ODESystem") -> SymbolicLinearSystem:
