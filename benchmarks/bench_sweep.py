@@ -150,8 +150,13 @@ def main(argv: list[str] | None = None) -> int:
              target="", ok=None),
         dict(name="  speed-up pool / serial", value=t_serial / t_pool, unit="x",
              target=">= 1.6x", ok=t_serial / t_pool >= 1.6),
-        dict(name="  baseline: ideal CPU-bound tasks, same pool", value=ideal_pool_speedup(
-            a.repeat), unit="x", target="", ok=None),
+    ]
+    ideal = ideal_pool_speedup(a.repeat)
+    rows += [
+        dict(name="  baseline: ideal CPU-bound tasks, same pool", value=ideal, unit="x",
+             target="", ok=None),
+        dict(name="  sweep speed-up / ideal speed-up", value=t_serial / t_pool / ideal,
+             unit="", target="", ok=None),
     ]
 
     meta = dict(date=time.strftime("%Y-%m-%d"), machine=platform.machine(),
