@@ -118,6 +118,7 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
     deriv_input: dict[C | I, sympy.Expr] = {}
     outputs: list[tuple[str, sympy.Expr, str]] = []
     storage_c = dict(causality.storage)
+    eta_law: dict[sympy.Symbol, tuple[TF, sympy.Expr]] = {}
     sets = causality.sets_effort
 
     for el in topo.elements:
@@ -189,11 +190,18 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
             b1, b2 = topo.bond_at(el, 0), topo.bond_at(el, 1)
             s1 = _sign_in(b1, el)
             t2 = -_sign_in(b2, el)
+            eta = el.eta
+            if el.arg is not None:  # efficiency of the power direction: resolved below
+                eta = sympy.Dummy(f"eta_{el.name}", real=True)
+                # power out of port 2, or (other causality) into port 1: never the unknown
+                power = (t2 * E[b2.index] * F[b2.index] if sets(b1, el)
+                         else s1 * E[b1.index] * F[b1.index])
+                eta_law[eta] = (el, power)
             if sets(b1, el):  # TF receives f1: f2 = n f1, e1 = n e2 / eta
                 put(F[b2.index], t2 * el.n * s1 * F[b1.index], el)
-                put(E[b1.index], el.n * E[b2.index] / el.eta, el)
+                put(E[b1.index], el.n * E[b2.index] / eta, el)
             else:             # TF receives e1: e2 = eta e1 / n, f1 = f2 / n
-                put(E[b2.index], el.eta * E[b1.index] / el.n, el)
+                put(E[b2.index], eta * E[b1.index] / el.n, el)
                 put(F[b1.index], s1 * t2 * F[b2.index] / el.n, el)
         elif isinstance(el, GY):
             b1, b2 = topo.bond_at(el, 0), topo.bond_at(el, 1)
@@ -226,6 +234,8 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
     # ------------------------------------------------------------- sort and substitute
     zs = set(z_of.values())
     sol, tainted = _resolve(w, f"bond graph {name!r}")
+    if eta_law:
+        sol = _resolve_efficiencies(sol, eta_law, zs)
 
     def final(ex: sympy.Expr) -> sympy.Expr:
         out = ex.xreplace(_sub(ex, sol))
@@ -288,6 +298,36 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
         causality=causality,
         bond_values=bond_values,
     )
+
+
+def _resolve_efficiencies(sol: dict[sympy.Symbol, sympy.Expr],
+                          eta_law: dict[sympy.Symbol, tuple[TF, sympy.Expr]],
+                          zs: set[sympy.Symbol]) -> dict[sympy.Symbol, sympy.Expr]:
+    """Substitute power-dependent efficiencies (``TF(efficiency_law=...)``) into the solution.
+
+    Each efficiency is its law evaluated at the power through its transformer, with the inertial
+    forces of dependent storage (the placeholders ``zs``) left out of the direction argument, so
+    the dependent-storage equations stay linear. Chains of such transformers are resolved in
+    dependency order.
+    """
+    zero = {z: sympy.Integer(0) for z in zs}
+    pending = dict(eta_law)
+    values: dict[sympy.Symbol, sympy.Expr] = {}
+    while pending:
+        done = {}
+        for e, (el, power) in pending.items():
+            p = power.xreplace(_sub(power, sol)).xreplace(zero).xreplace(values)
+            if p.free_symbols & set(pending):
+                continue
+            done[e] = el.eta.xreplace({el.arg: p})
+        if not done:
+            names = ", ".join(sorted(el.name for el, _ in pending.values()))
+            raise AlgebraicLoopError(f"the power-dependent efficiencies of {names} depend on "
+                                     "each other in a loop; give one of them a fixed efficiency")
+        values.update(done)
+        for e in done:
+            del pending[e]
+    return {k: v.xreplace(values) if v.free_symbols & set(values) else v for k, v in sol.items()}
 
 
 def _tidy(expr: sympy.Expr) -> sympy.Expr:

@@ -392,14 +392,26 @@ class TF(Element):
         Efficiency [-], default 1 (ideal, power conserving).
     uses : sequence of Parameter
         Parameters appearing in expression arguments (e.g. ``lead / (2*pi)``).
+    efficiency_law : callable, optional
+        ``efficiency_law(power, **params) -> eta``: the efficiency as a function of the power
+        [W] leaving port 2 (positive: driven from port 1; negative: back-driven), e.g. a
+        regularised switch between a driving and a back-driving efficiency; replaces
+        ``efficiency``. When port 2 also carries the force of dependent storage (a mass rigidly
+        coupled through the transformer), the direction is judged without that inertial force
+        (quasi-static), which keeps the reduction exact and explicit.
+    params : mapping, optional
+        Parameters of ``efficiency_law``, passed by keyword as sympy symbols.
     """
 
     name: str
     ratio: Value = 1.0
     efficiency: Value = 1.0
     uses: Sequence[Parameter | Input] = ()
+    efficiency_law: Law | None = None
+    params: Mapping[str, Value] | None = None
     n: sympy.Expr = field(init=False, repr=False)
     eta: sympy.Expr = field(init=False, repr=False)
+    arg: sympy.Symbol | None = field(init=False, repr=False, default=None)
     parameters: tuple[Parameter, ...] = field(init=False, repr=False)
     inputs: tuple[Input, ...] = field(init=False, repr=False)
     n_ports = 2
@@ -409,8 +421,13 @@ class TF(Element):
         ps: list[Any] = list(self.uses)
         us: list[Input] = []
         n = _collect(self.ratio, f"{self.name}.n", "", self.modulated, ps, us, self.name)
-        if isinstance(self.efficiency, (int, float)) and self.efficiency == 1:
-            eta: sympy.Expr = sympy.Integer(1)
+        if self.efficiency_law is not None:
+            arg = sympy.Dummy("power", real=True)
+            object.__setattr__(self, "arg", arg)
+            pmap = _law_params(self.name, self.params, ps, us)
+            eta: sympy.Expr = _law_expr(self.name, self.efficiency_law, arg, pmap, "efficiency")
+        elif isinstance(self.efficiency, (int, float)) and self.efficiency == 1:
+            eta = sympy.Integer(1)
         else:
             eta = _collect(self.efficiency, f"{self.name}.eta", "", True, ps, us, self.name)
         object.__setattr__(self, "n", n)

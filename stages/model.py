@@ -1,0 +1,295 @@
+"""The linear stage, composed from bond-graph components (not written as equations).
+
+::
+
+    H-bridge --- ammeter --- DC motor (R, L, emf, rotor J) === gear 21:1 === lead screw ---+
+                                                                                           |
+        carriage mass m  +  friction (asymmetric, to the frame)  +  load P  [+ wall]  -----+
+        position sensor (x [m], encoder counts)  velocity sensor (v [m/s])
+
+Compiled, the ODE has the states ``motor.L.i`` (current [A]), ``motor.rotor.w`` (motor speed
+[rad/s]) and ``position.s`` (carriage position [m]); the carriage mass is dependent storage,
+reflected onto the rotor exactly. With ``theta`` the screw angle (``motor.rotor.w = Kg dtheta/dt``)
+and ``p = lead / (2 pi) = r_s tan(lam)``, the equations read as the paper's Eq. (1)-(4) with the
+energy-consistent lead-screw terms::
+
+    L di/dt = V - R i - Kb Kg dtheta/dt                                  (1)
+    T = Ka Kg i                                                          (2)
+    x = p theta                                                          (3)
+    (J Kg^2 + m p^2 / xi) d2theta/dt2 = T - p F_f(v) / xi - p P / xi     (4)
+
+Examples
+--------
+>>> from stages import CALIBRATED
+>>> stage = build_stage(CALIBRATED)                     # doctest: +SKIP
+>>> print(stage.system)                                 # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any, ClassVar, Mapping
+
+import numpy as np
+import sympy
+
+from bondgraph import ODESystem
+from bondgraph.components import (CurrentSensor, DCMotor, Ground, IdealGear, Model,
+                                  PositionSensor, VelocitySensor)
+from bondgraph.components import translational as tr
+from bondgraph.components.base import BuildContext, Component, Domain
+from bondgraph.components.friction import (FrictionRealisation, TranslationalFriction,
+                                           friction_parameter_names)
+from bondgraph.components.leadscrew import LossyLeadScrew
+from bondgraph.elements import Se
+from bondgraph.friction import FrictionLaw
+from bondgraph.symbols import Input, Parameter
+
+from .encoder import Encoder
+from .errors import StageModelError
+from .obstruction import WALL_INPUT, Obstruction, WallContact
+from .params import CALIBRATED, StageParams
+
+__all__ = ["FrictionModel", "StageModel", "build_stage", "HBridge"]
+
+
+class FrictionModel(Enum):
+    """Realisation of the carriage friction."""
+
+    SMOOTH = "smooth"            # tanh-regularised law inside the ODE (any solver)
+    STICK_SLIP = "stick_slip"    # Karnopp: friction force as an input, fixed-step stepper
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class HBridge(Component):
+    """H-bridge as a controlled voltage source saturating at the supply voltage.
+
+    ``v(p) - v(n) = min(max(V, -V_supply), V_supply)``. Connectors: ``p``, ``n``.
+    Inputs: ``command`` (the commanded voltage [V]). Parameters: ``V_supply`` [V] (> 0).
+    A PWM ripple model is in :mod:`stages.sim` (it switches the command at 20 kHz).
+    """
+
+    name: str
+    command: Input = None  # type: ignore[assignment]
+    V_supply: float = 24.0
+    PORTS: ClassVar = (("p", Domain.ELECTRICAL), ("n", Domain.ELECTRICAL))
+
+    def check(self) -> None:
+        if not isinstance(self.command, Input):
+            raise StageModelError(f"HBridge {self.name!r}: command must be an Input (the "
+                                  f"commanded voltage), got {self.command!r}")
+        if not (isinstance(self.V_supply, (int, float)) and self.V_supply > 0):
+            raise StageModelError(f"HBridge {self.name!r}: V_supply must be > 0 [V], got "
+                                  f"{self.V_supply!r}")
+
+    def build(self, ctx: BuildContext) -> None:
+        q = ctx.qual(self)
+        vs = Parameter(f"{q}.V_supply", float(self.V_supply), "V", "supply voltage")
+        v = sympy.Min(sympy.Max(self.command.symbol, -vs.symbol), vs.symbol)
+        ctx.bg.connect(ctx.branch(self, self.p, self.n),  # type: ignore[attr-defined]
+                       Se(q, v, unit="V", uses=(vs, self.command)))
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class _Load(Component):
+    """External load force ``P`` [N] on ``flange``, opposing positive motion (Eq. (4))."""
+
+    name: str
+    P: Input = None  # type: ignore[assignment]
+    PORTS: ClassVar = (("flange", Domain.TRANSLATIONAL),)
+
+    def build(self, ctx: BuildContext) -> None:
+        ctx.bg.connect(Se(ctx.qual(self), -self.P.symbol, unit="N", uses=(self.P,)),
+                       ctx.node(self.flange))  # type: ignore[attr-defined]
+
+
+@dataclass(frozen=True)
+class StageModel:
+    """The compiled stage and the names needed to drive it.
+
+    Attributes
+    ----------
+    system : ODESystem
+        The compiled model; its parameter defaults are the values of ``params``.
+    params : StageParams
+        The parameter set it was built with.
+    friction : FrictionModel
+        The friction realisation.
+    encoder : Encoder
+        Counts conversion (``encoder.counts(x)``).
+    voltage_input, load_input : str
+        Names of the commanded voltage [V] and load force [N] inputs.
+    friction_input : str or None
+        Name of the friction-force input [N] (STICK_SLIP only).
+    wall_input : str or None
+        Name of the wall gate input (with a wall obstruction).
+    position_output, velocity_output, current_output : str
+        Outputs: carriage position [m], carriage velocity [m/s], motor current [A].
+    position_state : str
+        State holding the carriage position [m].
+    obstruction : Obstruction or None
+        The obstruction it was built for.
+    """
+
+    system: ODESystem
+    params: StageParams
+    friction: FrictionModel
+    encoder: Encoder
+    voltage_input: str = "V"
+    load_input: str = "P"
+    friction_input: str | None = None
+    wall_input: str | None = None
+    position_output: str = "position.s"
+    velocity_output: str = "velocity.v"
+    current_output: str = "ammeter.i"
+    position_state: str = "position.s"
+    obstruction: Obstruction | None = field(default=None, compare=False)
+
+    def parameter_values(self, params: StageParams | None = None) -> dict[str, float]:
+        """ODE parameter values (by name) for a parameter set; no recompilation needed.
+
+        Pass the result as ``params=`` to ``simulate``, ``Stepper`` or ``linearize``.
+        """
+        p = self.params if params is None else params
+        _check_structure(self.params, p)
+        vals = _ode_values(p, self.friction)
+        wall = self.obstruction.wall if self.obstruction is not None else None
+        if wall is not None:
+            vals.update(wall.parameter_values())
+        names = set(self.system.parameter_names)
+        return {k: v for k, v in vals.items() if k in names}
+
+    def friction_law(self, params: StageParams | None = None) -> FrictionLaw:
+        """The carriage friction law of a parameter set (default: the model's)."""
+        return (self.params if params is None else params).friction_law()
+
+    def initial_state(self, position: float = 0.0, params: StageParams | None = None
+                      ) -> np.ndarray:
+        """State at rest at carriage ``position`` [m] (zero current and speed)."""
+        x = {self.position_state: float(position)}
+        if self.wall_input is not None:
+            x["wall.q"] = float(position)
+        return self.system.state_vector(x)
+
+    def counts(self, position: Any) -> Any:
+        """Encoder counts of a carriage position [m] (integers)."""
+        return self.encoder.counts(position)
+
+
+def _ode_values(p: StageParams, friction: FrictionModel) -> dict[str, float]:
+    vals = {
+        "hbridge.V_supply": p.V_supply,
+        "motor.R.R": p.R, "motor.L.L": p.L, "motor.emf.k": p.Kb, "motor.rotor.J": p.J,
+        "gear.ratio": p.Kg,
+        "screw.r_s": p.r_s, "screw.lead_angle": p.lam,
+        "screw.eta_drive": p.xi, "screw.eta_back": p.xi_back,
+        "carriage.m": p.m,
+    }
+    if friction is FrictionModel.SMOOTH:
+        law = p.friction_law().values()
+        for role, name in friction_parameter_names("bearing").items():
+            vals[name] = p.v_reg if role == "v_reg" else law[role]
+    return vals
+
+
+def _check_structure(built: StageParams, p: StageParams) -> None:
+    if not math.isclose(p.Ka, p.Kb, rel_tol=1e-12):
+        raise StageModelError(f"stage parameters Ka = {p.Ka} N*m/A and Kb = {p.Kb} V*s/rad "
+                              "differ; the motor is an energy-consistent gyrator, so give "
+                              "Ka = Kb (in SI units they are the same constant)")
+    if p.friction_exponent != built.friction_exponent:
+        raise StageModelError("friction_exponent is structural (it shapes the compiled law); "
+                              "call build_stage(params) again to change it")
+
+
+@functools.lru_cache(maxsize=16)
+def _compile(friction: FrictionModel, exponent: float, wall_side: int | None) -> ODESystem:
+    """Compile the stage structure once per structural choice (values are parameters)."""
+    p = CALIBRATED.replace(friction_exponent=exponent)
+    V = Input("V", "V", "commanded motor voltage (before the H-bridge saturation)")
+    P = Input("P", "N", "load force on the carriage, opposing positive motion")
+    m = Model("stage")
+    src = m.add(HBridge("hbridge", command=V, V_supply=p.V_supply))
+    gnd = m.add(Ground("gnd"))
+    amm = m.add(CurrentSensor("ammeter"))
+    mot = m.add(DCMotor("motor", R=p.R, L=p.L, k=p.Kb, J=p.J))
+    gear = m.add(IdealGear("gear", ratio=p.Kg))
+    screw = m.add(LossyLeadScrew("screw", r_s=p.r_s, lead_angle=p.lam, eta_drive=p.xi,
+                                 eta_back=p.xi_back))
+    cart = m.add(tr.Mass("carriage", m=p.m))
+    real = (FrictionRealisation.SMOOTH if friction is FrictionModel.SMOOTH
+            else FrictionRealisation.INPUT)
+    fric = m.add(TranslationalFriction("bearing", law=p.friction_law(), v_reg=p.v_reg,
+                                       realisation=real))
+    load = m.add(_Load("load", P=P))
+    frame = m.add(tr.Fixed("frame"))
+    pos = m.add(PositionSensor("position"))
+    vel = m.add(VelocitySensor("velocity"))
+    m.connect(src.p, amm.p)
+    m.connect(amm.n, mot.p)
+    m.connect(mot.n, src.n, gnd.p)
+    m.connect(mot.shaft, gear.flange_a)
+    m.connect(gear.flange_b, screw.shaft)
+    nut = [screw.nut, cart.flange, fric.flange_b, load.flange, pos.flange, vel.flange]
+    ground = [fric.flange_a, frame.flange]
+    if wall_side is not None:
+        wall = m.add(WallContact("wall", side=wall_side))
+        nut.append(wall.flange_b)
+        ground.append(wall.flange_a)
+    m.connect(*nut)
+    m.connect(*ground)
+    return m.compile()
+
+
+def build_stage(params: StageParams = CALIBRATED, *, friction: FrictionModel = FrictionModel.SMOOTH,
+                obstruction: Obstruction | None = None, ppr: int = 500,
+                quadrature: int = 4) -> StageModel:
+    """Build (compile) the linear stage.
+
+    Parameters
+    ----------
+    params : StageParams
+        Parameter set (default :data:`~stages.params.CALIBRATED`); it becomes the defaults of the
+        compiled system. Other sets are applied without recompiling via
+        :meth:`StageModel.parameter_values`.
+    friction : FrictionModel
+        ``SMOOTH`` (in the ODE) or ``STICK_SLIP`` (friction force as an input, for
+        :func:`stages.sim.run_closed_loop` / :class:`bondgraph.stickslip.StickSlipStepper`).
+    obstruction : Obstruction, optional
+        With a :class:`~stages.obstruction.Wall`, the contact element and its gate input are
+        added.
+    ppr, quadrature : int
+        Encoder lines per revolution [1/rev] and edges per line [-].
+
+    Returns
+    -------
+    StageModel
+
+    Examples
+    --------
+    >>> stage = build_stage()                                          # doctest: +SKIP
+    >>> stage.system.state_names                                       # doctest: +SKIP
+    ('motor.L.i', 'motor.rotor.w', 'position.s')
+    """
+    if not isinstance(params, StageParams):
+        raise StageModelError(f"build_stage: params must be a StageParams (e.g. "
+                              f"stages.CALIBRATED), got {type(params).__name__}")
+    if not isinstance(friction, FrictionModel):
+        raise StageModelError(f"build_stage: friction must be a FrictionModel (SMOOTH or "
+                              f"STICK_SLIP), got {friction!r}")
+    if obstruction is not None and not isinstance(obstruction, Obstruction):
+        raise StageModelError(f"build_stage: obstruction must be an Obstruction, got "
+                              f"{obstruction!r}")
+    _check_structure(params, params)
+    wall = obstruction.wall if obstruction is not None else None
+    base = _compile(friction, params.friction_exponent, None if wall is None else wall.side)
+    probe = StageModel(base, params, friction, Encoder.for_params(params, ppr, quadrature),
+                       obstruction=obstruction)
+    system = base.with_parameters(probe.parameter_values(params))
+    return StageModel(
+        system, params, friction, probe.encoder,
+        friction_input="bearing.f" if friction is FrictionModel.STICK_SLIP else None,
+        wall_input=WALL_INPUT if wall is not None else None, obstruction=obstruction)
