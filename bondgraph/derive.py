@@ -255,14 +255,22 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
                 raise DerivativeCausalityError(
                     f"{type(el).__name__} {el.name!r} is dependent storage whose input depends on "
                     "other dependent storage through a resistor; this structure is not supported")
+            imposed, output = ("effort", "flow") if isinstance(el, C) else ("flow", "effort")
             for u in u_syms:
                 if g.has(u):
                     raise DerivativeCausalityError(
                         f"{type(el).__name__} {el.name!r} is forced into derivative causality by "
-                        f"the input {u}: its {'effort' if isinstance(el, C) else 'flow'} would be "
-                        "the time derivative of that input. This is ill-posed (e.g. a current "
+                        f"the input {u}: its {imposed} is imposed by that input, so its {output} "
+                        "would need the input's time derivative. This is ill-posed (e.g. a current "
                         "source in series with an inductor, a velocity source on a mass); add a "
                         "resistance or compliance between them")
+            if g.free_symbols and not (g.free_symbols & set(state_syms)):
+                srcs = ", ".join(sorted(str(q) for q in g.free_symbols))
+                raise DerivativeCausalityError(
+                    f"{type(el).__name__} {el.name!r} has its {imposed} fixed by a source "
+                    f"(through {srcs}), not by the states: its own initial value would be "
+                    "ignored. This is ill-posed (e.g. a current source in series with an "
+                    "inductor); add a resistance or compliance between them")
             dg = sympy.Integer(0)
             for x in state_syms:
                 if g.has(x):

@@ -18,7 +18,7 @@ from typing import Any, Callable, Mapping, Sequence, TypeAlias
 
 import sympy
 
-from .errors import ModelError
+from .errors import ModelError, ParameterError
 from .symbols import Input, Parameter, as_expr
 
 __all__ = [
@@ -72,7 +72,10 @@ def _collect(value: Any, qualified: str, unit: str, allow_input: bool,
         return p.symbol
     # sympy numbers are literal constants (e.g. sympy.Integer(0) for a reference), never
     # parameters; expressions must use parameters declared with ``uses=``.
-    return as_expr(value)
+    try:
+        return as_expr(value)
+    except ModelError as exc:
+        raise ModelError(f"element {owner!r}, {qualified.split('.')[-1]}: {exc}") from None
 
 
 class Element:
@@ -354,6 +357,11 @@ def _storage_init(el: Any, role: str, value: Any, energy: str, coenergy: str) ->
     if not isinstance(el.state, StorageState):
         raise ModelError(f"{type(el).__name__} {el.name!r}: state must be a StorageState")
     if value is not None:
+        v = value.value if isinstance(value, Parameter) else value
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and not v > 0:
+            raise ParameterError(
+                f"{type(el).__name__} {el.name!r}: {role} must be > 0 (a passive storage "
+                f"element), got {v}")
         k = _collect(value, f"{el.name}.{role}", "", False, ps, us, el.name)
         object.__setattr__(el, "linear_c", k)
         object.__setattr__(el, "e_of_q", arg / k)

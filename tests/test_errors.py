@@ -267,3 +267,25 @@ def test_inertance_nonlinear_coenergy_state_is_rejected() -> None:
     from bondgraph import StorageState
     with raises(ModelError, match=r"I 'm'.*nonlinear law needs the energy state"):
         I("m", law=lambda p: p + p**3, state=StorageState.COENERGY)
+
+
+def test_constant_current_source_in_series_with_inductor_is_rejected() -> None:
+    from bondgraph.components import CurrentSource, Ground, Inductor, Model, Resistor
+    m = Model("isrc_L")
+    src = m.add(CurrentSource("I1", i=1.0))
+    ind = m.add(Inductor("L", L=1e-3, i0=0.5))
+    r = m.add(Resistor("R", R=1.0))
+    gnd = m.add(Ground("gnd"))
+    m.connect(src.p, ind.p)
+    m.connect(ind.n, r.p)
+    m.connect(r.n, src.n, gnd.p)
+    with pytest.raises(DerivativeCausalityError, match=r"I 'L' has its flow fixed by a source"):
+        m.compile()
+
+
+def test_storage_elements_need_positive_values() -> None:
+    from bondgraph import C, I
+    with pytest.raises(ParameterError, match=r"C 'c': c must be > 0"):
+        C("c", 0.0)
+    with pytest.raises(ParameterError, match=r"I 'm': i must be > 0"):
+        I("m", -1.0)
