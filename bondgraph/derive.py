@@ -234,8 +234,9 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
     # ------------------------------------------------------------- sort and substitute
     zs = set(z_of.values())
     sol, tainted = _resolve(w, f"bond graph {name!r}")
-    if eta_law:
-        sol = _resolve_efficiencies(sol, eta_law, zs)
+    # power-dependent efficiencies stay symbols through the reduction (compact fractions) and
+    # are substituted at the end
+    eta_values = _resolve_efficiencies(sol, eta_law, zs) if eta_law else {}
 
     def final(ex: sympy.Expr) -> sympy.Expr:
         out = ex.xreplace(_sub(ex, sol))
@@ -290,6 +291,12 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
         return ex.xreplace(zsol) if zsol and ex.free_symbols & zs else ex
 
     bond_values = tuple((bond_value(E[k]), bond_value(F[k])) for k in range(nb))
+    if eta_values:
+        def put_eta(ex: sympy.Expr) -> sympy.Expr:
+            return ex.xreplace(eta_values) if ex.free_symbols & eta_values.keys() else ex
+        xd = {x: put_eta(ex) for x, ex in xd.items()}
+        outs = [(n, put_eta(ex), u) for n, ex, u in outs]
+        bond_values = tuple((put_eta(e), put_eta(f)) for e, f in bond_values)
 
     allowed = {s.symbol for s in states} | known
     for x, ex in xd.items():
@@ -311,7 +318,7 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
 def _resolve_efficiencies(sol: dict[sympy.Symbol, sympy.Expr],
                           eta_law: dict[sympy.Symbol, tuple[TF, sympy.Expr]],
                           zs: set[sympy.Symbol]) -> dict[sympy.Symbol, sympy.Expr]:
-    """Substitute power-dependent efficiencies (``TF(efficiency_law=...)``) into the solution.
+    """Values of the power-dependent efficiencies (``TF(efficiency_law=...)``).
 
     Each efficiency is its law evaluated at the power through its transformer, with the inertial
     forces of dependent storage (the placeholders ``zs``) left out of the direction argument, so
@@ -335,7 +342,7 @@ def _resolve_efficiencies(sol: dict[sympy.Symbol, sympy.Expr],
         values.update(done)
         for e in done:
             del pending[e]
-    return {k: v.xreplace(values) if v.free_symbols & set(values) else v for k, v in sol.items()}
+    return values
 
 
 def _tidy(expr: sympy.Expr) -> sympy.Expr:

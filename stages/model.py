@@ -289,6 +289,10 @@ def build_stage(params: StageParams = CALIBRATED, *, friction: FrictionModel = F
     probe = StageModel(base, params, friction, Encoder.for_params(params, ppr, quadrature),
                        obstruction=obstruction)
     system = base.with_parameters(probe.parameter_values(params))
+    # the lambdified functions take the parameters as arguments, so the new defaults can share
+    # those of the structure (a cache of bondgraph.numeric; it saves seconds per build)
+    from bondgraph.numeric import numeric_functions
+    object.__setattr__(system, "_numeric_functions", numeric_functions(base))
     return StageModel(
         system, params, friction, probe.encoder,
         friction_input="bearing.f" if friction is FrictionModel.STICK_SLIP else None,
