@@ -1,0 +1,129 @@
+"""Benchmark: the 25 s sine sweep (0.5 -> 2 Hz, 1 mm) at 1 kHz PD control with encoder
+quantisation, saturation and one-sample delay, on the calibrated stage.
+
+Compared in the same run:
+
+* ``compiled`` (default backend): :func:`bondgraph.codegen.compile_closed_loop`, RK4 with 8
+  substeps per tick, the whole loop in C;
+* ``python``: the Python loop of :func:`stages.calibrate.closed_loop` (``Stepper`` RK4);
+* ``solve_ivp <method>``: the naive approach, ``scipy.integrate.solve_ivp`` restarted at every
+  control tick (RK45, LSODA, BDF).
+
+Prints a table of median wall times and the speed relative to real time; ``--json`` prints JSON.
+Run: ``.venv/bin/python benchmarks/bench_stage.py [--repeat 3] [--duration 25] [--json]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from stages import CALIBRATED  # noqa: E402
+from stages.calibrate import closed_loop  # noqa: E402
+from stages.model import build_stage  # noqa: E402
+from stages.reproduce import KD_STIFF, SINE_AMPLITUDE  # noqa: E402
+
+KP = 1e5
+
+
+def _reference(duration: float):  # type: ignore[no-untyped-def]
+    k = 1.5 / duration
+    return lambda t: SINE_AMPLITUDE * np.sin(2 * np.pi * (0.5 * t + 0.5 * k * t ** 2))
+
+
+def run_compiled(stage, duration: float) -> float:  # type: ignore[no-untyped-def]
+    from bondgraph.codegen import PDController, compile_closed_loop
+    loop = compile_closed_loop(stage.system, actuator=stage.voltage_input,
+                               position=stage.position_state, substeps=8)
+    pd = PDController(kp=KP, kd=KD_STIFF, u_max=CALIBRATED.V_supply,
+                      counts_per_unit=stage.encoder.counts_per_metre, delay=True)
+    t = np.arange(int(round(duration / 1e-3))) * 1e-3
+    ref = _reference(duration)(t)
+    pv = stage.system.parameter_vector(stage.parameter_values())
+    t0 = time.perf_counter()
+    res = loop.run(ref, pd, dt=1e-3, p=pv, inputs={stage.load_input: 0.0})
+    el = time.perf_counter() - t0
+    assert np.max(np.abs(res.position[:-1] - ref)) < 1e-3
+    return el
+
+
+def run_python(stage, duration: float) -> float:  # type: ignore[no-untyped-def]
+    t0 = time.perf_counter()
+    closed_loop(stage, None, _reference(duration), kp=KP, kd=KD_STIFF, duration=duration)
+    return time.perf_counter() - t0
+
+
+def run_solve_ivp(stage, duration: float, method: str) -> float:  # type: ignore[no-untyped-def]
+    from scipy.integrate import solve_ivp
+
+    from bondgraph import BoundModel
+    model = BoundModel(stage.system, stage.parameter_values())
+    names = stage.system.input_names
+    iv = names.index(stage.voltage_input)
+    xi = stage.system.state_names.index(stage.position_state)
+    cpm = stage.encoder.counts_per_metre
+    ref = _reference(duration)
+    u = np.zeros(len(names))
+    x = stage.initial_state().copy()
+    pending, e_prev = 0.0, 0.0
+    n = int(round(duration / 1e-3))
+    t0 = time.perf_counter()
+    for k in range(n):
+        tk = k * 1e-3
+        e = float(ref(tk)) - np.floor(x[xi] * cpm + 1e-9) / cpm
+        cmd = KP * e + (KD_STIFF * (e - e_prev) / 1e-3 if k else 0.0)
+        e_prev = e
+        u[iv] = pending
+        pending = min(max(cmd, -24.0), 24.0)
+        kw = {"jac": lambda t, y: model.jacobian(y, u)} if method in ("LSODA", "BDF") else {}
+        sol = solve_ivp(lambda t, y: model.rhs(y, u), (tk, tk + 1e-3), x, method=method,
+                        rtol=1e-6, atol=1e-9, **kw)
+        x = sol.y[:, -1]
+    return time.perf_counter() - t0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--duration", type=float, default=25.0, help="sweep length [s]")
+    ap.add_argument("--ivp-duration", type=float, default=2.0,
+                    help="simulated seconds for the (slow) solve_ivp variants, scaled to the "
+                         "sweep length in the table")
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args(argv)
+    stage = build_stage(CALIBRATED)
+    run_compiled(stage, 0.1)  # compile and warm the caches
+    run_python(stage, 0.05)
+    rows = []
+    cases = [("compiled (default)", lambda: run_compiled(stage, a.duration), a.duration),
+             ("python Stepper RK4", lambda: run_python(stage, min(a.duration, 5.0)),
+              min(a.duration, 5.0))]
+    for m in ("RK45", "LSODA", "BDF"):
+        cases.append((f"solve_ivp {m} per tick",
+                      (lambda m=m: run_solve_ivp(stage, a.ivp_duration, m)), a.ivp_duration))
+    for name, fn, simulated in cases:
+        times = [fn() for _ in range(a.repeat)]
+        med = statistics.median(times) * a.duration / simulated
+        rows.append({"case": name, "median_s_for_sweep": med,
+                     "x_real_time": a.duration / med, "simulated_s": simulated})
+    if a.json:
+        print(json.dumps({"sweep_s": a.duration, "rate_hz": 1000, "rows": rows}, indent=2))
+    else:
+        print(f"{a.duration:g} s sine sweep, 1 kHz PD, encoder quantisation (median of "
+              f"{a.repeat}; slow cases timed on a shorter run and scaled)")
+        print(f"{'case':28s} {'time for sweep [s]':>20s} {'x real time':>12s}")
+        for r in rows:
+            print(f"{r['case']:28s} {r['median_s_for_sweep']:20.3f} {r['x_real_time']:12.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
