@@ -1,0 +1,82 @@
+"""Closed loop: the discrete PD controller and the 1 mm step of Fig. 3 (K = 0.1 V/um = 1e5 V/m),
+an obstruction during a sine, both friction realisations."""
+
+import math
+
+import numpy as np
+import pytest
+
+from stages import (CALIBRATED, PAPER_K, FrictionModel, Obstruction, PDController,
+                    StageSignalError, Wall, build_stage, run_closed_loop)
+
+
+@pytest.fixture(scope="module")
+def smooth():
+    return build_stage(CALIBRATED)
+
+
+def test_pd_controller_by_hand():
+    c = PDController(kp=1e5, kd=10.0, dt=1e-3, v_max=24.0, delay_samples=1)
+    s = c.init()
+    u0, s = c.step(s, 1e-4, 0.0)          # computes 10 V (no derivative on the first sample)
+    assert u0 == 0.0                       # ... applied one sample later
+    u1, s = c.step(s, 1e-4, 0.5e-4)       # e = 5e-5: 5 V + 10 * (5e-5 - 1e-4) / 1e-3 = 4.5 V
+    assert u1 == pytest.approx(10.0)
+    u2, s = c.step(s, 0.0, -1.0)
+    assert u2 == pytest.approx(4.5)
+    u3, _ = c.step(s, 0.0, 0.0)
+    assert u3 == 24.0                      # saturated
+    with pytest.raises(StageSignalError, match="kp must be"):
+        PDController(kp=-1.0)
+    with pytest.raises(StageSignalError, match="delay_samples"):
+        PDController(kp=1.0, delay_samples=1.5)
+
+
+@pytest.fixture(scope="module")
+def step(smooth):
+    return run_closed_loop(smooth, 1e-3, 0.6, PDController(kp=PAPER_K))
+
+
+def test_one_mm_step_saturates_and_settles_plausibly(step, smooth):
+    m = step.step_metrics(1e-3)
+    assert step.voltage.max() == 24.0                          # effort saturates (Fig. 3a)
+    sat = step.t[step.voltage >= 24.0]
+    assert sat[0] <= 2e-3 and 0.03 < sat[-1] < 0.15             # leaves saturation ~0.1 s
+    assert 5.0 < m.overshoot < 30.0                             # paper: 16.25 %
+    assert 0.1 < m.settling_time < 0.4                          # paper: 0.24 s
+    assert 8e-3 < m.peak_velocity < 13e-3                       # paper: 11 mm/s
+    assert abs(m.steady_state_error) < 10e-6                    # near zero
+    assert step.counts.dtype == np.int64
+    assert np.array_equal(step.counts, smooth.counts(step.position))
+
+
+def test_stick_slip_realisation_agrees_with_smooth_on_the_step(step):
+    ks = build_stage(CALIBRATED, friction=FrictionModel.STICK_SLIP)
+    r = run_closed_loop(ks, 1e-3, 0.6, PDController(kp=PAPER_K))
+    a, b = r.step_metrics(1e-3), step.step_metrics(1e-3)
+    assert a.peak_velocity == pytest.approx(b.peak_velocity, rel=0.01)
+    assert a.overshoot == pytest.approx(b.overshoot, rel=0.05)
+    # at rest the stuck carriage no longer moves
+    assert np.ptp(r.position[-100:]) < 1e-9
+
+
+def test_wall_during_a_sine_raises_the_error_until_it_is_removed():
+    wall = Wall(position=0.5e-3, t_on=0.0, t_off=1.0)
+    st = build_stage(CALIBRATED, obstruction=Obstruction(wall=wall))
+    ref = lambda t: 1e-3 * math.sin(2 * math.pi * 0.5 * t)  # noqa: E731
+    r = run_closed_loop(st, ref, 3.0, PDController(kp=PAPER_K))
+    err = np.abs(r.error)
+    on = (r.t > 0.3) & (r.t < 1.0)
+    during, after = err[on], err[r.t > 1.6]     # the same positive half-wave, with / without
+    assert during.max() > 3 * after.max()       # reference to 1 mm, wall at 0.5 mm
+    assert r.position[r.t > 2.0].max() > 0.8e-3  # back to normal once removed
+    assert r.voltage[on].max() == 24.0
+    assert r.position[on].max() < 0.5e-3 + 0.2e-3
+
+
+def test_runner_argument_errors(smooth):
+    with pytest.raises(StageSignalError, match="one value per tick"):
+        run_closed_loop(smooth, np.zeros(5), 0.1, PDController(kp=1.0))
+    with pytest.raises(StageSignalError, match="built without one"):
+        run_closed_loop(smooth, 0.0, 0.1, PDController(kp=1.0),
+                        obstruction=Obstruction(wall=Wall(position=0.0)))
