@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: venv test demo bench examples clean
+.PHONY: venv test demo bench examples reproduce calibrate clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +22,12 @@ demo: $(STAMP)
 
 examples: $(STAMP)
 	for f in examples/*.py; do MPLBACKEND=Agg $(PY) $$f || exit 1; done
+
+reproduce: $(STAMP)
+	MPLBACKEND=Agg $(PY) -m stages.cli reproduce --out out/reproduce
+
+calibrate: $(STAMP)
+	MPLBACKEND=Agg $(PY) -m stages.cli calibrate --out stages/calibrated.json
 
 bench: $(STAMP)
 	MPLBACKEND=Agg $(PY) benchmarks/run_all.py

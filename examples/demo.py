@@ -1,7 +1,9 @@
 """The main job (`make demo`): the linear-stage twin on the simulated stage.
 
-Until the twin supervisor lands, this runs the paper reproduction when it is available and
-otherwise an open-loop run of the stage model, writing a report and plots into ``out/``.
+Until the twin supervisor lands, this runs the paper reproduction (the twin with its discrete PD
+controller at 1 kHz, encoder quantisation and the calibrated parameters, Figs. 2-5) and writes the
+report and plots into ``out/reproduce/``; without the ``stages`` package it falls back to an
+open-loop run of the stage model.
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ def main() -> int:
         reproduce = None
     if reproduce is not None:
         report = reproduce(out / "reproduce")
-        print(report)
+        print(report.markdown())
+        print(f"\nreport and figures written to {report.outdir}/")
         return 0
     import matplotlib
     matplotlib.use("Agg")
