@@ -400,13 +400,50 @@ def _resolve(w: _Work, what: str) -> tuple[dict[sympy.Symbol, sympy.Expr], set[s
             if tainted and any(d in tainted for d in ex.free_symbols):
                 tainted.add(v)
             continue
-        eqs = [v - assign[v].xreplace(_sub(assign[v], sol)) for v in vs]
         elements = sorted({w.owner[v].name for v in vs if not isinstance(w.owner[v], Junction)})
-        loop = f"the algebraic loop through {', '.join(repr(n) for n in elements) or 'junctions'}"
-        block = _solve_linear_block(eqs, vs, loop, AlgebraicLoopError)
+        elements = elements or sorted({w.owner[v].name for v in vs})
+        loop = f"the algebraic loop through {', '.join(repr(n) for n in elements)}"
+        block = _solve_loop(vs, assign, sol, G, loop)
         sol.update({v: sympy.cancel(ex) for v, ex in block.items()})
         tainted.update(vs)
     return sol, tainted
+
+
+def _solve_loop(vs: list[sympy.Symbol], assign: dict[sympy.Symbol, sympy.Expr],
+                sol: dict[sympy.Symbol, sympy.Expr], G: nx.DiGraph, what: str
+                ) -> dict[sympy.Symbol, sympy.Expr]:
+    """Solve one algebraic loop by tearing.
+
+    A few *tear* variables are kept as unknowns (greedily, until the rest of the loop is acyclic);
+    every other variable of the loop is substituted in dependency order, so only a small linear
+    system in the tear variables is solved. Solving all bond variables of a loop at once makes
+    symbolic LU and cancellation blow up on loops through several two-ports.
+    """
+    order = {v: k for k, v in enumerate(vs)}
+    H = G.subgraph(vs).copy()
+    tears: list[sympy.Symbol] = []
+    while True:
+        cyclic = [c for c in nx.strongly_connected_components(H)
+                  if len(c) > 1 or any(H.has_edge(v, v) for v in c)]
+        if not cyclic:
+            break
+        comp = max(cyclic, key=lambda c: (len(c), -min(order[v] for v in c)))
+        t = max(sorted(comp, key=order.__getitem__),
+                key=lambda v: H.in_degree(v) * H.out_degree(v))
+        tears.append(t)
+        H.remove_edges_from(list(H.out_edges(t)))
+    local: dict[sympy.Symbol, sympy.Expr] = {}
+    for v in nx.topological_sort(H):
+        if v not in tears:
+            ex = assign[v]
+            local[v] = ex.xreplace({s: sol[s] if s in sol else local[s]
+                                    for s in ex.free_symbols if s in sol or s in local})
+    known = {**sol, **local}
+    eqs = [t - assign[t].xreplace(_sub(assign[t], known)) for t in tears]
+    ts = _solve_linear_block(eqs, tears, what, AlgebraicLoopError)
+    out = {v: ex.xreplace(_sub(ex, ts)) for v, ex in local.items()}
+    out.update(ts)
+    return out
 
 
 def _solve_z(zeqs: dict[sympy.Symbol, sympy.Expr], z_of: dict[C | I, sympy.Symbol]
