@@ -23,50 +23,17 @@ from typing import Any, Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from bondgraph import Input, simulate
-from bondgraph.components import (CurrentSensor, DCMotor, Ground, IdealGear, LeadScrew, Model,
-                                  PositionSensor, VoltageSource)
-from bondgraph.components import translational as tr
+from bondgraph import simulate
+from bondgraph.components import Model
+from bondgraph.library import mass_spring_damper_chain, motor_gear_screw_carriage
 
 
 def stage_model() -> Model:
-    m = Model("stage")
-    src = m.add(VoltageSource("hbridge", v=Input("V")))
-    g = m.add(Ground("gnd"))
-    mot = m.add(DCMotor("motor", R=0.399, L=0.556e-3, k=0.03525, J=46.1e-7))
-    gear = m.add(IdealGear("gear", ratio=21))
-    screw = m.add(LeadScrew("screw", lead=0.002, efficiency=0.79))
-    cart = m.add(tr.Mass("carriage", m=1.37))
-    load = m.add(tr.ForceSource("load", f=Input("P")))
-    fric = m.add(tr.Damper("bearing", d=100.0))
-    fix = m.add(tr.Fixed("frame"))
-    ps = m.add(PositionSensor("encoder"))
-    cs = m.add(CurrentSensor("ammeter"))
-    m.connect(src.p, cs.p)
-    m.connect(cs.n, mot.p)
-    m.connect(mot.n, src.n, g.p)
-    m.connect(mot.shaft, gear.flange_a)
-    m.connect(gear.flange_b, screw.shaft)
-    m.connect(screw.nut, cart.flange, load.flange, fric.flange_b, ps.flange)
-    m.connect(fric.flange_a, fix.flange)
-    return m
+    return motor_gear_screw_carriage()
 
 
 def chain_model(n: int, m_: float = 1.0, c: float = 100.0, d: float = 0.5) -> Model:
-    """Wall - (spring || damper) - mass - (spring || damper) - mass ... - force input."""
-    m = Model(f"chain{n}")
-    wall = m.add(tr.Fixed("wall"))
-    src = m.add(tr.ForceSource("F", f=Input("F")))
-    prev = wall.flange
-    for k in range(n):
-        mass = m.add(tr.Mass(f"m{k}", m=m_))
-        sp = m.add(tr.Spring(f"k{k}", c=c))
-        da = m.add(tr.Damper(f"d{k}", d=d))
-        m.connect(prev, sp.flange_a, da.flange_a)
-        m.connect(sp.flange_b, da.flange_b, mass.flange)
-        prev = mass.flange
-    m.connect(prev, src.flange)
-    return m
+    return mass_spring_damper_chain(n, m_, c, d)
 
 
 def chain_rhs_numpy(n: int, m_: float = 1.0, c: float = 100.0, d: float = 0.5,

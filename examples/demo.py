@@ -26,11 +26,9 @@ def main() -> int:
         return 0
     import matplotlib
     matplotlib.use("Agg")
-    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
-    from bench_core import stage_model  # the open-loop stage used by the core benchmark
-
     from bondgraph import simulate
-    system = stage_model().compile()
+    from bondgraph.library import motor_gear_screw_carriage
+    system = motor_gear_screw_carriage().compile()
     print(system)
     print(system.causality)
     res = simulate(system, (0, 0.5), inputs={"V": 24.0, "P": 0.0})

@@ -7,31 +7,22 @@ import numpy as np
 import pytest
 import sympy
 
-from bondgraph import Input
-from bondgraph.components import (Capacitor, Ground, Inductor, Model, Resistor, VoltageSensor,
-                                  VoltageSource)
+from bondgraph.components import VoltageSensor
+from bondgraph.library import series_rlc
 
 R, L, C = 10.0, 1e-3, 1e-6
 
 
 def rlc(sensor_on: str = "C"):
-    m = Model("rlc")
-    src = m.add(VoltageSource("src", v=Input("V")))
-    r = m.add(Resistor("R", R=R))
-    ind = m.add(Inductor("L", L=L))
-    cap = m.add(Capacitor("C", C=C))
-    gnd = m.add(Ground("gnd"))
+    m = series_rlc(R, L, C)
+    parts = {c.name: c for c in m.components}
     vs = m.add(VoltageSensor("vs"))
-    m.connect(src.p, r.p)
-    m.connect(r.n, ind.p)
-    m.connect(ind.n, cap.p)
-    m.connect(cap.n, src.n, gnd.p)
     if sensor_on == "C":
-        m.connect(vs.p, cap.p)
-        m.connect(vs.n, cap.n)
+        m.connect(vs.p, parts["C"].p)
+        m.connect(vs.n, parts["C"].n)
     else:  # across the resistor and inductor: V - v_C
-        m.connect(vs.p, r.p)
-        m.connect(vs.n, cap.p)
+        m.connect(vs.p, parts["R"].p)
+        m.connect(vs.n, parts["C"].p)
     return m.compile()
 
 

@@ -13,10 +13,9 @@ import pytest
 from bondgraph import Input, Method, Stepper, numeric_functions
 from bondgraph.batch import (Adaptive, Cases, FixedStep, LogNormal, NamedArray, Normal,
                              SweepError, Uniform, grid, monte_carlo, sweep)
-from bondgraph.components import (CurrentSensor, DCMotor, Ground, IdealGear, LeadScrew, Model,
-                                  PositionSensor, Resistor, Capacitor, VoltageSensor,
+from bondgraph.components import (Capacitor, Ground, Model, Resistor, VoltageSensor,
                                   VoltageSource)
-from bondgraph.components import translational as tr
+from bondgraph.library import motor_gear_screw_carriage
 
 
 def rc_system():
@@ -33,26 +32,7 @@ def rc_system():
 
 
 def stage_system():
-    m = Model("stage")
-    src = m.add(VoltageSource("hbridge", v=Input("V")))
-    g = m.add(Ground("gnd"))
-    mot = m.add(DCMotor("motor", R=0.399, L=0.556e-3, k=0.03525, J=46.1e-7))
-    gear = m.add(IdealGear("gear", ratio=21))
-    screw = m.add(LeadScrew("screw", lead=0.002, efficiency=0.79))
-    cart = m.add(tr.Mass("carriage", m=1.37))
-    load = m.add(tr.ForceSource("load", f=Input("P")))
-    fric = m.add(tr.Damper("bearing", d=100.0))
-    fix = m.add(tr.Fixed("frame"))
-    ps = m.add(PositionSensor("encoder"))
-    cs = m.add(CurrentSensor("ammeter"))
-    m.connect(src.p, cs.p)
-    m.connect(cs.n, mot.p)
-    m.connect(mot.n, src.n, g.p)
-    m.connect(mot.shaft, gear.flange_a)
-    m.connect(gear.flange_b, screw.shaft)
-    m.connect(screw.nut, cart.flange, load.flange, fric.flange_b, ps.flange)
-    m.connect(fric.flange_a, fix.flange)
-    return m.compile()
+    return motor_gear_screw_carriage().compile()
 
 
 def square_wave(t: float) -> float:
