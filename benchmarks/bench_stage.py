@@ -3,9 +3,14 @@ quantisation, saturation and one-sample delay, on the calibrated stage.
 
 Compared in the same run:
 
-* ``compiled`` (default backend): :func:`bondgraph.codegen.compile_closed_loop`, RK4 with 8
-  substeps per tick, the whole loop in C;
-* ``python``: the Python loop of :func:`stages.calibrate.closed_loop` (``Stepper`` RK4);
+* ``run_closed_loop (default)``: the stage's closed loop, :func:`stages.sim.run_closed_loop` with
+  :class:`stages.control.PDController`, exactly as users call it: its default plant stepper is
+  the compiled RK4 ticker of :mod:`bondgraph.codegen` (8 substeps per tick), the controller,
+  encoder and bookkeeping in Python;
+* ``run_closed_loop, Backend.NUMPY``: the same loop on the pure-Python ``Stepper`` (the fallback
+  without a C compiler);
+* ``whole loop in C``: :func:`bondgraph.codegen.compile_closed_loop` (PD, saturation, delay and
+  quantisation in generated C; it rounds counts where the encoder floors them), for reference;
 * ``solve_ivp <method>``: the naive approach, ``scipy.integrate.solve_ivp`` restarted at every
   control tick (RK45, LSODA, BDF).
 
@@ -26,9 +31,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stages import CALIBRATED  # noqa: E402
-from stages.calibrate import closed_loop  # noqa: E402
+from bondgraph.codegen import Backend  # noqa: E402
+from stages import CALIBRATED, PDController, run_closed_loop  # noqa: E402
 from stages.model import build_stage  # noqa: E402
+from stages.sim import make_plant_stepper  # noqa: E402
 from stages.reproduce import KD_STIFF, SINE_AMPLITUDE  # noqa: E402
 
 KP = 1e5
@@ -39,12 +45,23 @@ def _reference(duration: float):  # type: ignore[no-untyped-def]
     return lambda t: SINE_AMPLITUDE * np.sin(2 * np.pi * (0.5 * t + 0.5 * k * t ** 2))
 
 
-def run_compiled(stage, duration: float) -> float:  # type: ignore[no-untyped-def]
-    from bondgraph.codegen import PDController, compile_closed_loop
+def run_default(stage, duration: float, backend: Backend = Backend.C) -> float:  # type: ignore[no-untyped-def]
+    ctl = PDController(kp=KP, kd=KD_STIFF, dt=1e-3, v_max=CALIBRATED.V_supply, delay_samples=1)
+    ref = _reference(duration)
+    t0 = time.perf_counter()
+    res = run_closed_loop(stage, ref, duration, ctl, backend=backend)
+    el = time.perf_counter() - t0
+    assert np.max(np.abs(res.error)) < 1e-3
+    return el
+
+
+def run_whole_loop_c(stage, duration: float) -> float:  # type: ignore[no-untyped-def]
+    from bondgraph.codegen import PDController as CPD
+    from bondgraph.codegen import compile_closed_loop
     loop = compile_closed_loop(stage.system, actuator=stage.voltage_input,
                                position=stage.position_state, substeps=8)
-    pd = PDController(kp=KP, kd=KD_STIFF, u_max=CALIBRATED.V_supply,
-                      counts_per_unit=stage.encoder.counts_per_metre, delay=True)
+    pd = CPD(kp=KP, kd=KD_STIFF, u_max=CALIBRATED.V_supply,
+             counts_per_unit=stage.encoder.counts_per_metre, delay=True)
     t = np.arange(int(round(duration / 1e-3))) * 1e-3
     ref = _reference(duration)(t)
     pv = stage.system.parameter_vector(stage.parameter_values())
@@ -53,12 +70,6 @@ def run_compiled(stage, duration: float) -> float:  # type: ignore[no-untyped-de
     el = time.perf_counter() - t0
     assert np.max(np.abs(res.position[:-1] - ref)) < 1e-3
     return el
-
-
-def run_python(stage, duration: float) -> float:  # type: ignore[no-untyped-def]
-    t0 = time.perf_counter()
-    closed_loop(stage, None, _reference(duration), kp=KP, kd=KD_STIFF, duration=duration)
-    return time.perf_counter() - t0
 
 
 def run_solve_ivp(stage, duration: float, method: str) -> float:  # type: ignore[no-untyped-def]
@@ -97,15 +108,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ivp-duration", type=float, default=2.0,
                     help="simulated seconds for the (slow) solve_ivp variants, scaled to the "
                          "sweep length in the table")
+    ap.add_argument("--skip-whole-loop", action="store_true",
+                    help="leave out the compile_closed_loop reference row")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
     stage = build_stage(CALIBRATED)
-    run_compiled(stage, 0.1)  # compile and warm the caches
-    run_python(stage, 0.05)
+    default = type(make_plant_stepper(stage, 1e-3, 8, CALIBRATED)).__name__
+    run_default(stage, 0.1)                      # generate/load the C module, warm the caches
+    run_default(stage, 0.05, Backend.NUMPY)
     rows = []
-    cases = [("compiled (default)", lambda: run_compiled(stage, a.duration), a.duration),
-             ("python Stepper RK4", lambda: run_python(stage, min(a.duration, 5.0)),
-              min(a.duration, 5.0))]
+    short = min(a.duration, 5.0)
+    cases = [(f"run_closed_loop default ({default})", lambda: run_default(stage, a.duration),
+              a.duration),
+             ("run_closed_loop, Backend.NUMPY", lambda: run_default(stage, short, Backend.NUMPY),
+              short)]
+    if not a.skip_whole_loop:
+        run_whole_loop_c(stage, 0.1)
+        cases.append(("whole loop in C (reference)", lambda: run_whole_loop_c(stage, a.duration),
+                      a.duration))
     for m in ("RK45", "LSODA", "BDF"):
         cases.append((f"solve_ivp {m} per tick",
                       (lambda m=m: run_solve_ivp(stage, a.ivp_duration, m)), a.ivp_duration))
@@ -119,9 +139,13 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print(f"{a.duration:g} s sine sweep, 1 kHz PD, encoder quantisation (median of "
               f"{a.repeat}; slow cases timed on a shorter run and scaled)")
-        print(f"{'case':28s} {'time for sweep [s]':>20s} {'x real time':>12s}")
+        print(f"{'case':40s} {'time for sweep [s]':>20s} {'x real time':>12s}")
         for r in rows:
-            print(f"{r['case']:28s} {r['median_s_for_sweep']:20.3f} {r['x_real_time']:12.1f}")
+            print(f"{r['case']:40s} {r['median_s_for_sweep']:20.3f} {r['x_real_time']:12.1f}")
+        base = rows[0]["median_s_for_sweep"]
+        print("default vs solve_ivp per tick: " + ", ".join(
+            f"{r['case'].split()[1]} {r['median_s_for_sweep'] / base:.0f}x"
+            for r in rows if r["case"].startswith("solve_ivp")))
     return 0
 
 

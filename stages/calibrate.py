@@ -35,8 +35,9 @@ from .fit import FitResult, FreeParameter, least_squares_fit
 from .identify import rise_and_settling
 
 __all__ = ["CalibrationError", "Target", "PAPER_TARGETS", "OPEN_LOOP_VOLTAGES",
-           "open_loop_runs", "OpenLoopRun", "ClosedLoopRun", "closed_loop", "StepMetrics", "step_metrics", "step_response",
-           "twin_features", "calibrate", "CalibrationReport", "STEP_GAIN", "BAND"]
+           "open_loop_runs", "OpenLoopRun", "ClosedLoopRun", "closed_loop", "StepMetrics",
+           "step_metrics", "step_response", "twin_features", "calibrate", "CalibrationReport",
+           "STEP_GAIN", "BAND"]
 
 #: The 12 open-loop voltages of Fig. 2b [V].
 OPEN_LOOP_VOLTAGES = (24.0, 19.2, 14.4, 9.6, 4.8, 2.4, -2.4, -4.8, -9.6, -14.4, -19.2, -24.0)
@@ -220,7 +221,7 @@ def step_metrics(t: Any, x: Any, v: Any, u: Any, step: float, *, band: float = 0
 
 @dataclass(frozen=True)
 class ClosedLoopRun:
-    """A closed-loop run at 1 kHz.
+    """A closed-loop run at 1 kHz (the arrays of a :class:`stages.sim.ClosedLoopResult`).
 
     Attributes
     ----------
@@ -246,10 +247,9 @@ def closed_loop(stage: Any, params: Any, reference: Callable[[np.ndarray], np.nd
     """Discrete PD control of the smooth-friction twin: 1 kHz, encoder counts, saturation at
     the supply, one sample of computation delay.
 
-    At tick ``k`` the controller reads the counts, computes
-    ``u = Kp e + Kd (e_k - e_{k-1}) / dt`` on the error ``e = r - x_counts`` and clips it to
-    ``+-V_supply``; that command is applied from tick ``k + 1`` (one-sample delay). The plant is
-    advanced between ticks by :class:`bondgraph.Stepper` (RK4, ``substeps`` steps).
+    A thin wrapper of the stage's one closed loop, :func:`stages.sim.run_closed_loop` with a
+    :class:`stages.control.PDController` (``v_max`` = the set's ``V_supply``, one sample of
+    delay) on its default, compiled plant stepper.
 
     Parameters
     ----------
@@ -266,48 +266,23 @@ def closed_loop(stage: Any, params: Any, reference: Callable[[np.ndarray], np.nd
     substeps : int
         RK4 steps per control period.
     """
-    from bondgraph import Method, Stepper
+    from .control import PDController
+    from .errors import StageSimulationError
+    from .sim import run_closed_loop
 
     p = stage.params if params is None else params
-    st = Stepper(stage.system, dt, Method.RK4, substeps=substeps,
-                 params=stage.parameter_values(p))
     n = int(round(duration / dt)) + 1
     t = np.arange(n) * dt
     r = np.asarray(reference(t), dtype=float)
-    names = stage.system.input_names
-    iv, ip = names.index(stage.voltage_input), names.index(stage.load_input)
-    outs = stage.system.output_names
-    xi = stage.system.state_names.index(stage.position_state)
-    cpm = stage.encoder.counts_per_metre
-    vmax = float(p.V_supply)
-    x = stage.initial_state(0.0, p).tolist()
-    X = np.empty((stage.system.n_states, n))
-    U = np.zeros(n)
-    C = np.zeros(n, dtype=np.int64)
-    u_in = [0.0] * len(names)
-    pending = 0.0
-    e_prev = 0.0
-    step = st.step_list
-    for k in range(n):
-        X[:, k] = x
-        c = math.floor(x[xi] * cpm + 1e-9)
-        C[k] = c
-        e = r[k] - c / cpm
-        cmd = kp * e + (kd * (e - e_prev) / dt if k else 0.0)
-        e_prev = e
-        u_in[iv] = pending
-        u_in[ip] = 0.0
-        U[k] = pending
-        pending = min(max(cmd, -vmax), vmax)
-        if k < n - 1:
-            x = step(x, u_in)
-            if not math.isfinite(x[0]):
-                raise CalibrationError(f"closed-loop run diverged at t = {t[k]:.3f} s (kp={kp},"
-                                       f" kd={kd}); reduce the gains or raise substeps")
-    UU = np.zeros((len(names), n))
-    UU[iv] = U
-    Y = st.model.outputs_batch(X, UU)
-    return ClosedLoopRun(t, r, X[xi], Y[outs.index(stage.velocity_output)], U, C)
+    ctl = PDController(kp=float(kp), kd=float(kd), dt=float(dt), v_max=float(p.V_supply),
+                       delay_samples=1)
+    try:
+        res = run_closed_loop(stage, r, (n - 1) * dt, ctl, dt=dt, substeps=substeps, params=p)
+    except StageSimulationError as exc:
+        raise CalibrationError(f"closed-loop run diverged (kp={kp}, kd={kd}): {exc}; reduce the "
+                               "gains or raise substeps") from None
+    return ClosedLoopRun(res.t, res.reference, res.position, res.velocity, res.voltage,
+                         res.counts)
 
 
 def step_response(stage: Any, params: Any = None, *, step: float = 1e-3,

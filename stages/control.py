@@ -110,8 +110,12 @@ class PDController:
         position : float
             Measured position [m] (from the encoder counts).
         """
-        u, new = self.compute(state, reference, position)
+        # compute() inlined: one PDState per tick (this runs 1000 times per simulated second)
+        e = reference - position
+        prev = state.previous_error
+        u = self.kp * e + self.kd * (0.0 if prev is None else (e - prev) / self.dt)
+        u = min(max(u, -self.v_max), self.v_max)
         if not self.delay_samples:
-            return u, new
-        line = new.pending + (u,)
-        return line[0], PDState(new.previous_error, line[1:])
+            return u, PDState(e, state.pending)
+        line = state.pending + (u,)
+        return line[0], PDState(e, line[1:])

@@ -25,8 +25,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .calibrate import (BAND, OPEN_LOOP_VOLTAGES, STEP_GAIN, closed_loop, open_loop_runs,
-                        step_metrics, step_response)
+from .calibrate import BAND, STEP_GAIN, open_loop_runs, step_metrics, step_response
+from .control import PDController
+from .sim import run_closed_loop
 
 __all__ = ["ReproductionRow", "ReproductionReport", "reproduce", "KD_STIFF", "SOFT_SCALE",
            "SINE_AMPLITUDE", "closed_loop_roots"]
@@ -83,6 +84,16 @@ def _in(twin: float, lo: float, hi: float) -> str:
 def _sweep_reference(A: float, f0: float = 0.5, f1: float = 2.0, T: float = 25.0) -> Any:
     k = (f1 - f0) / T
     return lambda t: A * np.sin(2 * np.pi * (f0 * t + 0.5 * k * t ** 2))
+
+
+def _pd(p: Any, kp: float, kd: float) -> PDController:
+    """The loop of Figs. 3-5: discrete PD at 1 kHz, saturating at the supply, one-sample delay."""
+    return PDController(kp=kp, kd=kd, dt=1e-3, v_max=float(p.V_supply), delay_samples=1)
+
+
+def _on_ticks(ref: Any, duration: float, dt: float = 1e-3) -> np.ndarray:
+    """A vectorised reference ``ref(t)`` sampled at the ticks ``0, dt, ..., duration``."""
+    return np.asarray(ref(np.arange(int(round(duration / dt)) + 1) * dt), dtype=float)
 
 
 def closed_loop_roots(stage: Any, params: Any, kp: float, kd: float, *, v0: float = 5e-3,
@@ -267,16 +278,17 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
 
     # ---- Fig. 4: sine sweep 0.5 -> 2 Hz over 25 s, stiff PD
     ref = _sweep_reference(SINE_AMPLITUDE, T=sweep_duration)
-    sw = closed_loop(stage, p, ref, kp=STEP_GAIN, kd=KD_STIFF, duration=sweep_duration)
-    err = sw.r - sw.x
+    sw = run_closed_loop(stage, _on_ticks(ref, sweep_duration), sweep_duration,
+                         _pd(p, STEP_GAIN, KD_STIFF), params=p)
+    err = sw.error
     fig, (a1, a2, a3) = plt.subplots(3, 1, sharex=True, figsize=(7, 6))
-    a1.plot(sw.t, sw.r * 1e3, lw=0.8, label="reference")
-    a1.plot(sw.t, sw.x * 1e3, lw=0.8, label="twin")
+    a1.plot(sw.t, sw.reference * 1e3, lw=0.8, label="reference")
+    a1.plot(sw.t, sw.position * 1e3, lw=0.8, label="twin")
     a1.set_ylabel("position [mm]")
     a1.legend(fontsize=7, loc="upper right")
     a2.plot(sw.t, err * 1e3, lw=0.6)
     a2.set_ylabel("error [mm]")
-    a3.plot(sw.t, sw.u, lw=0.6)
+    a3.plot(sw.t, sw.voltage, lw=0.6)
     a3.set_ylabel("voltage [V]")
     a3.set_xlabel("time [s]")
     zone_rows = []
@@ -284,7 +296,7 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     for zi, (lo, hi) in enumerate(zip(edges[:-1], edges[1:])):
         sel = (sw.t >= lo) & (sw.t < hi)
         e_max = float(np.max(np.abs(err[sel])))
-        u_max = float(np.max(np.abs(sw.u[sel])))
+        u_max = float(np.max(np.abs(sw.voltage[sel])))
         zone_rows.append((e_max, u_max))
         for a in (a1, a2, a3):
             a.axvline(hi, color="0.5", ls=":", lw=0.8)
@@ -308,16 +320,17 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
     res5 = {}
     for label, s in (("stiff", 1.0), ("soft", SOFT_SCALE)):
-        run = closed_loop(stage, p, ref1, kp=STEP_GAIN * s, kd=KD_STIFF * s, duration=3.0)
-        e = run.r - run.x
+        run = run_closed_loop(stage, _on_ticks(ref1, 3.0), 3.0,
+                              _pd(p, STEP_GAIN * s, KD_STIFF * s), params=p)
+        e = run.error
         res5[label] = run
         a1.plot(run.t, e * 1e3, lw=0.8, label=f"{label}: Kp={STEP_GAIN * s:.0e} V/m")
-        a2.plot(run.t, run.u, lw=0.8, label=label)
+        a2.plot(run.t, run.voltage, lw=0.8, label=label)
         sel = run.t > 1.0
         rows.append(ReproductionRow("5a", f"{label} 1 Hz: max error / max effort",
                                     "stiff: small error, fluctuation; soft: larger error",
                                     f"{np.max(np.abs(e[sel])) * 1e3:.3f} mm / "
-                                    f"{np.max(np.abs(run.u[sel])):.1f} V", "-",
+                                    f"{np.max(np.abs(run.voltage[sel])):.1f} V", "-",
                                     "qualitative"))
     a1.set_ylabel("tracking error [mm]")
     a2.set_ylabel("voltage [V]")

@@ -6,8 +6,9 @@ import math
 import numpy as np
 import pytest
 
+from bondgraph.codegen import Backend, CodegenWarning, compiler_available
 from stages import (CALIBRATED, PAPER_K, FrictionModel, Obstruction, PDController,
-                    StageSignalError, Wall, build_stage, run_closed_loop)
+                    StageSignalError, Wall, build_stage, make_plant_stepper, run_closed_loop)
 
 
 @pytest.fixture(scope="module")
@@ -80,3 +81,44 @@ def test_runner_argument_errors(smooth):
     with pytest.raises(StageSignalError, match="built without one"):
         run_closed_loop(smooth, 0.0, 0.1, PDController(kp=1.0),
                         obstruction=Obstruction(wall=Wall(position=0.0)))
+
+
+# ----------------------------------------------------------- compiled default vs Python stepper
+needs_cc = pytest.mark.skipif(not compiler_available(), reason="no C compiler or cffi")
+
+
+@needs_cc
+@pytest.mark.parametrize("case", ["step", "sine"])
+def test_compiled_default_stepper_agrees_with_the_python_stepper(smooth, case):
+    # the same RK4 formula in C and in Python: the runs must agree to rounding, including the
+    # integer counts the controller saw (a count that flipped would show as 47.6 nm)
+    from bondgraph.codegen.backends import CTicker
+    assert isinstance(make_plant_stepper(smooth, 1e-3, 8, CALIBRATED), CTicker)
+    if case == "step":
+        ref, T, ctl = 1e-3, 0.4, PDController(kp=PAPER_K)
+    else:
+        ref, T = (lambda t: 0.5e-3 * math.sin(2 * math.pi * 2.0 * t)), 0.6  # noqa: E731
+        ctl = PDController(kp=PAPER_K, kd=3800.0)
+    a = run_closed_loop(smooth, ref, T, ctl)
+    b = run_closed_loop(smooth, ref, T, ctl, backend=Backend.NUMPY)
+    assert np.array_equal(a.counts, b.counts)
+    assert np.max(np.abs(a.position - b.position)) < 1e-9 * 1e-3   # 1e-9 of the 1 mm scale
+    assert np.max(np.abs(a.voltage - b.voltage)) < 1e-9 * 24.0
+    assert np.max(np.abs(a.velocity - b.velocity)) < 1e-9 * 12e-3
+    assert np.max(np.abs(a.current - b.current)) < 1e-9 * 4.0
+    # quantisation is on: the measurement moves in whole counts of 47.6 nm
+    assert np.ptp(a.counts) > 1000 and a.counts.dtype == np.int64
+
+
+def test_without_a_compiler_the_runner_warns_and_uses_the_python_stepper(smooth, monkeypatch):
+    import stages.sim
+    from bondgraph.stepper import Stepper
+    monkeypatch.setattr(stages.sim, "compiler_available", lambda: False)
+    with pytest.warns(CodegenWarning, match="no C compiler"):
+        st = make_plant_stepper(smooth, 1e-3, 8, CALIBRATED)
+    assert isinstance(st, Stepper)
+    with pytest.warns(CodegenWarning):
+        r = run_closed_loop(smooth, 1e-4, 0.02, PDController(kp=PAPER_K))
+    assert r.voltage[1] == pytest.approx(10.0)   # 1e5 V/m * 0.1 mm, one sample late
+    with pytest.raises(StageSignalError, match="backend must be"):
+        make_plant_stepper(smooth, 1e-3, 8, CALIBRATED, backend="c")
