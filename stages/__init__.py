@@ -3,7 +3,7 @@
 Entry points: :func:`build_stage` (the model, :class:`StageModel`), :data:`TABLE2` /
 :data:`CALIBRATED` (parameter sets, :class:`StageParams`), :class:`PDController` and
 :func:`run_closed_loop` (closed-loop simulation), :class:`Obstruction` (wall, load, friction
-change) and :class:`Encoder` (counts).
+change), :class:`Encoder` (counts) and :class:`PWM` (the switched H-bridge, optional).
 
 Examples
 --------
@@ -18,10 +18,12 @@ from .errors import (StageError, StageModelError, StageParameterError, StageSign
 from .model import FrictionModel, HBridge, StageModel, build_stage
 from .obstruction import FrictionChange, Obstruction, Wall
 from .params import CALIBRATED, TABLE2, ParamInfo, StageParams, load_params
+from .pwm import PWM, PWMMode, PWMRun, run_pwm
 from .sim import ClosedLoopResult, StepMetrics, make_plant_stepper, run_closed_loop
 
 __all__ = ["StageError", "StageModelError", "StageParameterError", "StageSignalError",
            "StageSimulationError", "CALIBRATED", "TABLE2", "ParamInfo", "StageParams",
            "load_params", "Encoder", "FrictionModel", "HBridge", "StageModel", "build_stage",
            "FrictionChange", "Obstruction", "Wall", "PAPER_K", "PDController", "PDState",
-           "ClosedLoopResult", "StepMetrics", "make_plant_stepper", "run_closed_loop"]
+           "ClosedLoopResult", "StepMetrics", "make_plant_stepper", "run_closed_loop", "PWM",
+           "PWMMode", "PWMRun", "run_pwm"]

@@ -69,7 +69,8 @@ class HBridge(Component):
 
     ``v(p) - v(n) = min(max(V, -V_supply), V_supply)``. Connectors: ``p``, ``n``.
     Inputs: ``command`` (the commanded voltage [V]). Parameters: ``V_supply`` [V] (> 0).
-    A PWM ripple model is in :mod:`stages.sim` (it switches the command at 20 kHz).
+    The switched 20 kHz bridge, for fidelity studies, is :mod:`stages.pwm` (a duty command ->
+    switched voltage, its exact mean and ripple; :func:`stages.pwm.run_pwm`).
     """
 
     name: str

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from bondgraph.codegen import Backend, CodegenWarning, compiler_available
-from stages import (CALIBRATED, PAPER_K, FrictionModel, Obstruction, PDController,
-                    StageSignalError, Wall, build_stage, make_plant_stepper, run_closed_loop)
+from stages import (CALIBRATED, PAPER_K, FrictionChange, FrictionModel, Obstruction,
+                    PDController, StageParameterError, StageSignalError, Wall, build_stage, make_plant_stepper, run_closed_loop)
 
 
 @pytest.fixture(scope="module")
@@ -122,3 +122,37 @@ def test_without_a_compiler_the_runner_warns_and_uses_the_python_stepper(smooth,
     assert r.voltage[1] == pytest.approx(10.0)   # 1e5 V/m * 0.1 mm, one sample late
     with pytest.raises(StageSignalError, match="backend must be"):
         make_plant_stepper(smooth, 1e-3, 8, CALIBRATED, backend="c")
+
+
+# ------------------------------------------------------------------------------ friction change
+def _terminal_velocity(p, V):
+    """Steady state of Eq. (1)-(4) by hand: di/dt = 0 and dw/dt = 0 with the driving efficiency
+    give  V = R i + Kb Kg v / pitch  and  Ka Kg i = pitch F(v) / xi,  F = the smooth law."""
+    from scipy.optimize import brentq
+    pitch, law = p.screw_ratio, p.friction_law()
+
+    def g(v):
+        i = pitch * float(law.smooth(v, p.v_reg)) / (p.xi * p.Ka * p.Kg)
+        return V - p.R * i - p.Kb * p.Kg * v / pitch
+    return brentq(g, 1e-5, 24.0 * pitch / (p.Kb * p.Kg))
+
+
+def test_friction_change_at_a_time_gives_the_new_terminal_velocity(smooth):
+    # reference 1 m away: the PD saturates at +24 V for the whole run, an open-loop 24 V run
+    change = FrictionChange(t=0.5, scale=1.5, values={"b_neg": 1.0})
+    assert change.apply(CALIBRATED).b_pos == pytest.approx(1.5 * CALIBRATED.b_pos)
+    assert change.apply(CALIBRATED).Fc_pos == pytest.approx(1.5 * CALIBRATED.Fc_pos)
+    assert change.apply(CALIBRATED).b_neg == 1.0        # explicit values after the scale
+    obs = Obstruction(friction_change=FrictionChange(t=0.5, scale=2.0))
+    r = run_closed_loop(smooth, 1.0, 1.0, PDController(kp=PAPER_K), obstruction=obs)
+    assert np.all(r.voltage[1:] == 24.0)
+    v_before = _terminal_velocity(CALIBRATED, 24.0)
+    v_after = _terminal_velocity(obs.friction_change.apply(CALIBRATED), 24.0)
+    assert v_before == pytest.approx(12.2e-3, rel=0.02)           # Fig. 2b
+    assert r.velocity[r.t < 0.5][-1] == pytest.approx(v_before, rel=2e-3)
+    assert r.velocity[-1] == pytest.approx(v_after, rel=2e-3)
+    assert v_after < 0.9 * v_before                                  # a visible change
+    k = int(np.searchsorted(r.t, 0.5))
+    assert r.velocity[k] == pytest.approx(v_before, rel=2e-3)       # not before t = 0.5 s
+    with pytest.raises(StageParameterError, match="scale must be"):
+        FrictionChange(t=0.0, scale=-1.0)
