@@ -79,8 +79,10 @@ class ODESystem:
 
     def __getstate__(self) -> dict[str, Any]:
         # lambdified functions cached by bondgraph.numeric do not pickle; they are rebuilt
+        # (as is the C code cached by bondgraph.codegen.emit_c)
         state = dict(self.__dict__)
         state.pop("_numeric_functions", None)
+        state.pop("_codegen", None)
         return state
 
     def __post_init__(self) -> None:

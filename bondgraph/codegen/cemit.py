@@ -34,16 +34,16 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
 
 import sympy
-from sympy.printing.c import C99CodePrinter
 
-from ..errors import BondGraphError
+from .cprint import CodegenError, body
 from .hoist import hoist
+from .sparse import affine_parts, sparse_bodies
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..odesystem import ODESystem
 
 __all__ = ["CodegenError", "CFunctions", "emit_c", "c_identifier", "c_comment", "SIGNATURES",
-           "C_PREAMBLE"]
+           "C_PREAMBLE", "SPARSE_MIN_STATES"]
 
 #: Argument order of the generated functions; ``{prefix}`` is replaced by the function prefix.
 SIGNATURES: Mapping[str, str] = {
@@ -55,10 +55,6 @@ SIGNATURES: Mapping[str, str] = {
 
 #: Headers the generated bodies need (C99, no dependencies beyond libm).
 C_PREAMBLE = "#include <math.h>\n"
-
-
-class CodegenError(BondGraphError, RuntimeError):
-    """Code generation or compilation failed; the message says which expression or step."""
 
 
 _IDENT = re.compile(r"[^A-Za-z0-9_]")
@@ -93,84 +89,6 @@ _C_KEYWORDS = frozenset(
     "union unsigned void volatile while _Bool _Complex _Imaginary".split())
 
 
-class _Printer(C99CodePrinter):
-    """sympy's C99 printer with array-element symbols, literal constants and cheap powers."""
-
-    def __init__(self, names: Mapping[sympy.Symbol, str]) -> None:
-        super().__init__({"strict": False})
-        self._names = dict(names)
-        self.unknown: set[str] = set()
-        self.unsupported: set[str] = set()
-
-    def _print_not_supported(self, expr: Any) -> str:
-        self.unsupported.add(str(getattr(expr, "func", type(expr))))
-        return "__unsupported__"
-
-    def _print_Symbol(self, expr: sympy.Symbol) -> str:  # noqa: N802 (sympy naming)
-        got = self._names.get(expr)
-        if got is None:
-            self.unknown.add(expr.name)
-            return "__unknown__"
-        return got
-
-    def _print_AppliedUndef(self, expr: Any) -> str:  # noqa: N802
-        return self._print_not_supported(expr)  # never print a user-named function as code
-
-    def _print_Pi(self, expr: Any) -> str:  # noqa: N802
-        return "3.141592653589793238462643383279502884"  # M_PI is not in strict C99
-
-    def _print_Exp1(self, expr: Any) -> str:  # noqa: N802
-        return "2.718281828459045235360287471352662498"
-
-    def _print_Pow(self, expr: sympy.Pow) -> str:  # noqa: N802
-        b, e = expr.base, expr.exp
-        if e.is_Integer and 2 <= abs(int(e)) <= 4:
-            base = self.parenthesize(b, 1000)  # atom-level: always safe inside a product
-            prod = "(" + "*".join([base] * abs(int(e))) + ")"
-            return prod if e > 0 else f"(1.0/{prod})"
-        return super()._print_Pow(expr)
-
-    def _print_Heaviside(self, expr: Any) -> str:  # noqa: N802
-        a = self._print(expr.args[0])
-        h0 = self._print(sympy.Float(expr.args[1] if len(expr.args) > 1 else 0.5))
-        return f"(({a}) > 0 ? 1.0 : (({a}) < 0 ? 0.0 : {h0}))"
-
-
-def _body(exprs: Sequence[sympy.Expr], target: str, names: Mapping[sympy.Symbol, str],
-          what: str, system_name: str, cse: bool) -> str:
-    if not exprs:
-        return ""
-    tmp = sympy.numbered_symbols("cse_", real=True)
-    if cse:
-        repl, reduced = sympy.cse(list(exprs), symbols=tmp, optimizations=None)
-    else:
-        repl, reduced = [], list(exprs)
-    allnames = dict(names)
-    for s, _ in repl:
-        allnames[s] = s.name
-    pr = _Printer(allnames)
-    lines: list[str] = []
-    try:
-        for s, e in repl:
-            lines.append(f"const double {s.name} = {pr.doprint(e)};")
-        for i, e in enumerate(reduced):
-            lines.append(f"{target}[{i}] = {pr.doprint(e)};")
-    except Exception as exc:  # sympy raises many types for unprintable expressions
-        raise CodegenError(f"system {system_name!r}: cannot print the {what} as C "
-                           f"({type(exc).__name__}: {exc}); use functions with a C99 "
-                           "equivalent (exp, sin, tanh, Abs, sign, Heaviside, Piecewise, ...)"
-                           ) from None
-    if pr.unknown:
-        raise CodegenError(f"system {system_name!r}: the {what} uses {sorted(pr.unknown)}, "
-                           "which are not states, inputs or parameters; declare them as "
-                           "Parameters or Inputs of the model")
-    if pr.unsupported:
-        bad = sorted(pr.unsupported)
-        raise CodegenError(f"system {system_name!r}: the {what} uses {bad}, which have no C99 "
-                           "equivalent in the printer; rewrite them with elementary functions")
-    return "\n".join(lines)
-
-
 @dataclass(frozen=True)
 class CFunctions:
     """Generated C statements of one system (see the module docstring for the contract).
@@ -195,6 +113,10 @@ class CFunctions:
     rhs_q_body, jac_q_body : str
         ``rhs_body`` and ``jac_body`` rewritten to read ``q[]`` too: the same values, fewer
         divisions per call.
+    sparse : bool
+        The sparse layout of :mod:`.sparse`: ``q[]`` starts with the coefficients of the
+        state-linear part ``A(p)``, the bodies loop over its pattern, and ``rhs_body`` and
+        ``jac_body`` compute ``q[]`` on the stack first.
     """
 
     name: str
@@ -214,6 +136,7 @@ class CFunctions:
     pre_body: str = ""
     rhs_q_body: str = ""
     jac_q_body: str = ""
+    sparse: bool = False
 
     @property
     def n_jac(self) -> int:
@@ -226,7 +149,8 @@ class CFunctions:
         h = hashlib.sha256()
         for part in (self.n_states, self.n_inputs, self.n_parameters, self.n_outputs,
                      self.rhs_body, self.outputs_body, self.jac_body, self.jac_index,
-                     self.n_derived, self.pre_body, self.rhs_q_body, self.jac_q_body):
+                     self.n_derived, self.pre_body, self.rhs_q_body, self.jac_q_body,
+                     self.sparse):
             h.update(repr(part).encode())
             h.update(b"\0")
         return h.hexdigest()
@@ -279,8 +203,19 @@ class CFunctions:
         return "\n".join(out)
 
 
-def emit_c(system: "ODESystem", *, cse: bool = True) -> CFunctions:
+#: From this many states on, :func:`emit_c` uses the sparse layout of :mod:`.sparse`
+#: (``A(p) x`` as loops over coefficient arrays, CSE only on the nonlinear remainder).
+SPARSE_MIN_STATES = 32
+
+#: Outputs are eliminated jointly only up to this many (CSE cost grows faster than linearly).
+_CSE_MAX_OUTPUTS = 64
+
+
+def emit_c(system: "ODESystem", *, cse: bool = True, sparse: bool | None = None) -> CFunctions:
     """Generate C statements for the right-hand side, outputs and sparse Jacobian of ``system``.
+
+    The result is cached on the system (a second call returns the same object; the cache is
+    dropped when the system is pickled).
 
     Parameters
     ----------
@@ -288,6 +223,10 @@ def emit_c(system: "ODESystem", *, cse: bool = True) -> CFunctions:
         The compiled model.
     cse : bool
         Eliminate common subexpressions (default; each body is eliminated separately).
+    sparse : bool, optional
+        Emit the state-linear part ``A(p) x`` as loops over coefficient arrays and eliminate
+        subexpressions only in the remainder (:mod:`.sparse`): linear cost in the model size.
+        Default: for systems of :data:`SPARSE_MIN_STATES` states or more.
 
     Returns
     -------
@@ -306,11 +245,42 @@ def emit_c(system: "ODESystem", *, cse: bool = True) -> CFunctions:
     >>> cf.rhs_body.splitlines()[0]          # doctest: +SKIP
     'const double cse_0 = ...;'
     """
+    mode = system.n_states >= SPARSE_MIN_STATES if sparse is None else bool(sparse)
+    cache = system.__dict__.get("_codegen")
+    if cache is None:
+        cache = {}
+        object.__setattr__(system, "_codegen", cache)  # a cache, not state (see __getstate__)
+    key = ("emit_c", bool(cse), mode)
+    got = cache.get(key)
+    if got is None:
+        got = cache[key] = _emit(system, bool(cse), mode)
+    return got
+
+
+def _emit(system: "ODESystem", cse: bool, sparse: bool) -> CFunctions:
     names: dict[sympy.Symbol, str] = {}
     for arr, syms in (("x", system.state_symbols), ("u", system.input_symbols),
                       ("p", system.parameter_symbols)):
         for i, s in enumerate(syms):
             names[s] = f"{arr}[{i}]"
+    outs = [o.expr for o in system.outputs]
+    common = dict(
+        name=system.name,
+        n_states=system.n_states,
+        n_inputs=len(system.inputs),
+        n_parameters=len(system.parameters),
+        n_outputs=len(system.outputs),
+        state_names=system.state_names,
+        input_names=system.input_names,
+        parameter_names=system.parameter_names,
+        output_names=system.output_names,
+    )
+    if sparse:
+        parts = affine_parts(system)
+        fields = sparse_bodies(system, parts, names, cse)
+        return CFunctions(outputs_body=body(outs, "y", names, "outputs", system.name,
+                                            cse and len(outs) <= _CSE_MAX_OUTPUTS),
+                          sparse=True, **common, **fields)  # type: ignore[arg-type]
     jac = system.jacobian_entries("x")
     idx = tuple(sorted(jac))
     jexprs = [jac[k] for k in idx]
@@ -320,23 +290,14 @@ def emit_c(system: "ODESystem", *, cse: bool = True) -> CFunctions:
         qnames[q] = f"q[{k}]"
     n = system.n_states
     return CFunctions(
-        name=system.name,
-        n_states=system.n_states,
-        n_inputs=len(system.inputs),
-        n_parameters=len(system.parameters),
-        n_outputs=len(system.outputs),
-        rhs_body=_body(system.rhs, "dx", names, "right-hand side", system.name, cse),
-        outputs_body=_body([o.expr for o in system.outputs], "y", names, "outputs",
-                           system.name, cse),
-        jac_body=_body([jac[k] for k in idx], "jac", names, "Jacobian", system.name, cse),
+        rhs_body=body(system.rhs, "dx", names, "right-hand side", system.name, cse),
+        outputs_body=body(outs, "y", names, "outputs", system.name, cse),
+        jac_body=body(jexprs, "jac", names, "Jacobian", system.name, cse),
         jac_index=idx,
-        state_names=system.state_names,
-        input_names=system.input_names,
-        parameter_names=system.parameter_names,
-        output_names=system.output_names,
         n_derived=len(derived),
-        pre_body=_body([e for _, e in derived], "q", names, "derived parameters", system.name,
-                       cse),
-        rhs_q_body=_body(rewritten[:n], "dx", qnames, "right-hand side", system.name, cse),
-        jac_q_body=_body(rewritten[n:], "jac", qnames, "Jacobian", system.name, cse),
+        pre_body=body([e for _, e in derived], "q", names, "derived parameters", system.name,
+                      cse),
+        rhs_q_body=body(rewritten[:n], "dx", qnames, "right-hand side", system.name, cse),
+        jac_q_body=body(rewritten[n:], "jac", qnames, "Jacobian", system.name, cse),
+        **common,  # type: ignore[arg-type]
     )
