@@ -346,8 +346,21 @@ def _resolve_efficiencies(sol: dict[sympy.Symbol, sympy.Expr],
 
 
 def _tidy(expr: sympy.Expr) -> sympy.Expr:
-    """Combine into one cancelled fraction (cheap for the small blocks handled here)."""
-    num, den = sympy.fraction(sympy.cancel(sympy.together(expr)))
+    """Combine into one cancelled fraction (cheap for the small blocks handled here).
+
+    Function applications (``exp``, ``tanh``, ``Min`` ...) are cancelled as opaque symbols:
+    ``cancel`` would otherwise rewrite ``exp(-a)`` as ``1/exp(a)`` and multiply every term by it
+    (a Stribeck friction law tripled the size of the reduced equations and took most of the
+    stage's build time in ``cancel``, the Jacobian and ``lambdify``).
+    """
+    t = sympy.together(expr)
+    opaque = {f: sympy.Dummy("f") for f in t.atoms(sympy.Function)}
+    if opaque:
+        t = t.xreplace(opaque)
+    num, den = sympy.fraction(sympy.cancel(t))
+    if opaque:
+        back = {d: f for f, d in opaque.items()}
+        num, den = num.xreplace(back), den.xreplace(back)
     return num / den
 
 
