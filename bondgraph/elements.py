@@ -388,7 +388,9 @@ class TF(Element):
 
     Power enters at port 1 and leaves at port 2. With ``efficiency`` below 1 the element
     dissipates ``(1/efficiency - 1) * e2 * f2`` while driven from port 1 (a lead screw, a gear
-    with losses); ``efficiency`` may be an expression (e.g. of the power direction).
+    with losses). A constant efficiency below 1 is only energy consistent while power flows from
+    port 1 to port 2: back-driven, it would create energy. For a machine that can be back-driven,
+    give ``efficiency_law`` (the efficiency as a function of the power direction) instead.
 
     Parameters
     ----------
