@@ -24,7 +24,8 @@ import sympy
 if TYPE_CHECKING:  # pragma: no cover
     from .odesystem import ODESystem, ParamKey
 
-__all__ = ["NumericFunctions", "numeric_functions", "BoundModel", "AffineSplit", "affine_split"]
+__all__ = ["NumericFunctions", "numeric_functions", "BoundModel", "AffineSplit", "affine_split",
+           "hoisted_scalar"]
 
 
 
@@ -151,6 +152,26 @@ def affine_split(system: "ODESystem") -> AffineSplit:
     return sp
 
 
+def hoisted_scalar(system: "ODESystem") -> tuple[Callable[..., list[float]],
+                                                 Callable[..., list[float]]]:
+    """``(pre(p) -> q, rhs_q(x, u, p, q) -> list)``: the rhs with its parameter-only
+    subexpressions computed once per parameter set (math module, lists); what
+    :meth:`BoundModel.rhs_list` evaluates for small systems (about 3x faster than
+    :attr:`NumericFunctions.rhs_scalar`)."""
+    fns = numeric_functions(system)  # cached beside the lambdified functions
+    cache = fns.__dict__.get("_hoisted_scalar")
+    if cache is not None:
+        return cache
+    from .codegen.hoist import hoist  # the same hoisting as the compiled backend's q[]
+    derived, rewritten = hoist(list(system.rhs), system.parameter_symbols)
+    pre = _lambdify((list(system.parameter_symbols),), [e for _, e in derived], _MATH)
+    rhs_q = _lambdify((list(system.state_symbols), list(system.input_symbols),
+                       list(system.parameter_symbols), [d for d, _ in derived]), rewritten, _MATH)
+    got = (pre, rhs_q)
+    object.__setattr__(fns, "_hoisted_scalar", got)
+    return got
+
+
 @dataclass(frozen=True)
 class BoundModel:
     """A system with its parameters fixed to numbers: fast ``f(x, u)`` for solvers and steppers.
@@ -179,7 +200,10 @@ class BoundModel:
         object.__setattr__(self, "p", p)
         object.__setattr__(self, "_plist", p.tolist())
         object.__setattr__(self, "_fns", numeric_functions(self.system))
-        if self.system.n_states >= _AFFINE_MIN_STATES:
+        if self.system.n_states < _AFFINE_MIN_STATES:
+            pre, rhs_q = hoisted_scalar(self.system)
+            object.__setattr__(self, "_hoisted", (rhs_q, self._plist, pre(self._plist)))
+        else:
             import scipy.sparse
             sp = affine_split(self.system)
             n = self.system.n_states
@@ -195,8 +219,7 @@ class BoundModel:
         """``dx/dt`` at state ``x`` and input ``u``."""
         mat = self.__dict__.get("_matrix")
         if mat is None:
-            return np.array(self._fns.rhs_scalar(x.tolist(), u.tolist(), self._plist),
-                            dtype=float)
+            return np.array(self.rhs_list(x.tolist(), u.tolist()), dtype=float)
         A, rows, rest = mat
         out = A @ x
         if rows.size:
@@ -205,7 +228,10 @@ class BoundModel:
 
     def rhs_list(self, x: list[float], u: list[float]) -> list[float]:
         """``dx/dt`` on plain lists (no numpy): the cheapest call for tiny systems."""
-        return self._fns.rhs_scalar(x, u, self._plist)
+        h = self.__dict__.get("_hoisted")
+        if h is None:
+            return self._fns.rhs_scalar(x, u, self._plist)
+        return h[0](x, u, h[1], h[2])
 
     def outputs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Outputs ``y`` at ``(x, u)``."""

@@ -25,6 +25,7 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import os
 import warnings
 from dataclasses import dataclass, field
@@ -34,13 +35,13 @@ from typing import TYPE_CHECKING, Any, Mapping
 import numpy as np
 import sympy
 
-from ..errors import SimulationError
+from ..errors import ModelError, SimulationError
 from ..numeric import numeric_functions
 from ..stepper import Method, Stepper
-from .cemit import CodegenError
+from .cemit import CodegenError, emit_c
 from .cffi_build import DEFAULT_FLAGS, CompilerUnavailableError
 from .cmodule import _c_source, c_module
-from .csteps import METHOD_CODES, work_size
+from .csteps import METHOD_CODES
 from .hoist import hoist
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -48,7 +49,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .cffi_build import CompiledModule
 
 __all__ = ["Backend", "CodegenWarning", "FixedStepResult", "NumpyBackend", "CBackend",
-           "make_backend", "c_module"]
+           "CTicker", "CRhs", "make_backend", "c_module"]
 
 
 class Backend(Enum):
@@ -281,7 +282,23 @@ class NumpyBackend(_Base):
 class CTicker:
     """Compiled real-time stepper: ``step(x, u)`` advances ``dt`` with fixed substeps.
 
-    Buffers are allocated once; :meth:`step_list` (lists in, list out) is the cheapest call.
+    The state, parameters, derived parameters and workspace live in one C buffer allocated
+    once, so a tick passes one pointer and the inputs as Python floats. Three ways to call it,
+    from the cheapest:
+
+    * :attr:`tick` ``(*u) -> float``: the compiled call itself (a ``functools.partial`` over it,
+      no Python frame); returns the value of :attr:`measure` after the step (0.0 without one).
+      Explicit methods cannot fail; after a failed implicit step it returns NaN and
+      :attr:`status` says why;
+    * :meth:`advance` ``(*u) -> float``: the same, raising :class:`SimulationError` on failure;
+    * :meth:`step_list` ``(x, u) -> list`` and :meth:`step` on arrays, like
+      :class:`~bondgraph.stepper.Stepper`.
+
+    Parameters
+    ----------
+    measure : str, optional
+        A state or output name whose value :attr:`tick` and :meth:`advance` return (e.g. the
+        encoder position of a closed loop).
     """
 
     backend: "CBackend"
@@ -289,52 +306,111 @@ class CTicker:
     substeps: int
     method: Method
     p: np.ndarray
-    _bufs: tuple[Any, ...] = field(init=False, repr=False)
+    measure: str | None = None
+    tick: Any = field(init=False, repr=False, compare=False)
+    _ctx: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         ffi, lib = self.backend.module.ffi, self.backend.module.lib
-        n = self.backend.system.n_states
-        xb = ffi.new("double[]", max(n, 1))
-        pb = ffi.new("double[]", self.p.tolist() or [0.0])
-        qb = ffi.new("double[]", 1 + self.backend.n_derived)
-        lib.bg_pre(pb, qb)
-        wb = ffi.new("double[]", work_size(n) + 1)
-        object.__setattr__(self, "_bufs", (xb, pb, qb, wb, METHOD_CODES[self.method], n))
+        s = self.backend.system
+        n = s.n_states
+        sizes = ffi.new("int[3]")
+        lib.bg_sizes(sizes)
+        nq, nw, head = sizes[0], sizes[1], sizes[2]
+        mi = -1
+        if self.measure is not None:
+            if self.measure in s.state_names:
+                mi = s.state_names.index(self.measure)
+            elif self.measure in s.output_names:
+                mi = n + s.output_names.index(self.measure)
+            else:
+                raise ModelError(f"system {s.name!r}: measure {self.measure!r} is neither a "
+                                 f"state nor an output; states: {', '.join(s.state_names)}; "
+                                 f"outputs: {', '.join(s.output_names)}")
+        ctx = ffi.new("double[]", head + n + len(s.parameters) + nq + nw + 1)
+        ctx[0:5] = [float(METHOD_CODES[self.method]), self.dt, float(self.substeps), 0.0,
+                    float(mi)]
+        pb = ctx + head + n
+        pb[0:len(s.parameters)] = self.p.tolist()
+        lib.bg_pre(pb, pb + len(s.parameters))
+        object.__setattr__(self, "_ctx", (ctx, ctx + head, n))
+        object.__setattr__(self, "tick", functools.partial(lib.bg_tick, ctx))
 
     @property
     def x(self) -> Any:
-        """The state buffer advanced by :meth:`advance` (cffi ``double[]``; ``x[i]`` reads)."""
-        return self._bufs[0]
+        """The state buffer advanced by :meth:`advance` (cffi ``double *``; ``x[i]`` reads)."""
+        return self._ctx[1]
+
+    @property
+    def status(self) -> int:
+        """0, or the failure code of the last tick (1: Newton did not converge, 2: singular)."""
+        return int(self._ctx[0][3])
 
     def set_state(self, x: Any) -> None:
         """Load the state advanced by :meth:`advance`."""
-        xb, n = self._bufs[0], self._bufs[5]
+        _, xb, n = self._ctx
         vals = np.asarray(x, float).reshape(-1)
         if vals.size != n:
             raise SimulationError(f"system {self.backend.system.name!r}: the state has "
                                   f"{vals.size} entries, expected {n}")
-        for i in range(n):
-            xb[i] = float(vals[i])
+        xb[0:n] = vals.tolist()
 
-    def advance(self, *u: float) -> None:
-        """Advance the internal state :attr:`x` by ``dt`` with inputs ``u`` (one float each):
-        the cheapest call from Python (no conversion of arrays)."""
-        xb, pb, qb, wb, code, _ = self._bufs
-        st = self.backend.module.lib.bg_advance(xb, pb, qb, wb, code, self.dt, self.substeps, *u)
-        if st:
-            raise SimulationError(f"system {self.backend.system.name!r}: {_STATUS[st]}")
+    def advance(self, *u: float) -> float:
+        """Advance the internal state :attr:`x` by ``dt`` with inputs ``u`` (one float each);
+        returns the value of :attr:`measure` after the step (0.0 without one)."""
+        y = self.tick(*u)
+        if y != y and self._ctx[0][3]:
+            raise SimulationError(f"system {self.backend.system.name!r}: "
+                                  f"{_STATUS[int(self._ctx[0][3])]}")
+        return y
 
     def step_list(self, x: list[float], u: list[float]) -> list[float]:
         """Advance the state ``x`` (list) by ``dt`` under the input ``u`` (list)."""
-        xb = self._bufs[0]
+        _, xb, n = self._ctx
         xb[0:len(x)] = x
         self.advance(*u)
-        return self.backend.module.ffi.unpack(xb, len(x))
+        return self.backend.module.ffi.unpack(xb, n)
 
     def step(self, x: Any, u: Any) -> np.ndarray:
         """As :meth:`step_list`, on arrays."""
         return np.array(self.step_list(np.asarray(x, float).tolist(),
                                        np.asarray(u, float).reshape(-1).tolist()))
+
+
+@dataclass(frozen=True)
+class CRhs:
+    """The compiled rhs on one preallocated buffer: write :attr:`x` and :attr:`u`, call
+    :attr:`call` ``()``, read :attr:`dx` (numpy views of the buffer; parameters fixed).
+
+    One pointer crosses the boundary per call, the cheapest evaluation from Python.
+    """
+
+    backend: "CBackend"
+    p: np.ndarray
+    x: np.ndarray = field(init=False, repr=False, compare=False)
+    u: np.ndarray = field(init=False, repr=False, compare=False)
+    dx: np.ndarray = field(init=False, repr=False, compare=False)
+    call: Any = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        s, mod = self.backend.system, self.backend.module
+        n, m, k = s.n_states, len(s.inputs), len(s.parameters)
+        w = np.zeros(2 * n + m + k + self.backend.n_derived + 1)
+        w[2 * n + m:2 * n + m + k] = self.p
+        wp = mod.ffi.from_buffer("double[]", w)
+        mod.lib.bg_pre(wp + 2 * n + m, wp + 2 * n + m + k)
+        object.__setattr__(self, "x", w[:n])
+        object.__setattr__(self, "u", w[n:n + m])
+        object.__setattr__(self, "dx", w[n + m:2 * n + m])
+        object.__setattr__(self, "call", functools.partial(mod.lib.bg_rhs_w, wp))
+        object.__setattr__(self, "_keep", (w, wp))
+
+    def __call__(self, x: Any, u: Any) -> np.ndarray:
+        """``dx/dt`` at ``(x, u)`` (a copy)."""
+        self.x[:] = x
+        self.u[:] = u
+        self.call()
+        return self.dx.copy()
 
 
 @dataclass(frozen=True)
@@ -346,6 +422,11 @@ class CBackend(_Base):
 
     def _ptr(self, a: np.ndarray) -> Any:
         return self.module.ffi.from_buffer("double[]", a)
+
+    @property
+    def jac_index(self) -> tuple[tuple[int, int], ...]:
+        """``(row, col)`` of each value of :meth:`jacobian_values` (the compiled pattern)."""
+        return emit_c(self.system).jac_index
 
     @property
     def n_derived(self) -> int:
@@ -420,13 +501,20 @@ class CBackend(_Base):
         return Xa
 
     def ticker(self, dt: float, *, substeps: int = 1, method: Method = Method.RK4,
-               p: Any = None) -> CTicker:
-        """A compiled :class:`CTicker` (``step(x, u)``, ``step_list``)."""
+               p: Any = None, measure: str | None = None) -> CTicker:
+        """A compiled :class:`CTicker` (``tick``, ``advance``, ``step(x, u)``, ``step_list``);
+        ``measure`` names the state or output that ``tick``/``advance`` return."""
         if not (dt > 0 and np.isfinite(dt)):
             raise SimulationError(f"dt must be a positive number of seconds, got {dt}")
         if int(substeps) != substeps or substeps < 1:
             raise SimulationError(f"substeps must be a positive integer, got {substeps}")
-        return CTicker(self, float(dt), int(substeps), method, self._p(p))
+        if not isinstance(method, Method):
+            raise SimulationError(f"method must be a bondgraph.stepper.Method, got {method!r}")
+        return CTicker(self, float(dt), int(substeps), method, self._p(p), measure)
+
+    def rhs_evaluator(self, p: Any = None) -> CRhs:
+        """A :class:`CRhs`: the rhs on one preallocated buffer with the parameters ``p`` fixed."""
+        return CRhs(self, self._p(p))
 
 
 def _nz(a: np.ndarray) -> np.ndarray:

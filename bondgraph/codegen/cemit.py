@@ -113,6 +113,11 @@ class CFunctions:
     rhs_q_body, jac_q_body : str
         ``rhs_body`` and ``jac_body`` rewritten to read ``q[]`` too: the same values, fewer
         divisions per call.
+    rhs_q_block_body : str
+        ``rhs_q_body`` for a block of ``BG_B`` samples in structure-of-arrays layout (element
+        ``i`` of sample ``b`` at ``[i * BG_B + b]`` of ``x``, ``u``, ``p``, ``q``, ``dx``), to be
+        placed in a loop over ``b`` (the compiler interleaves or vectorises the samples); empty
+        for the sparse layout.
     sparse : bool
         The sparse layout of :mod:`.sparse`: ``q[]`` starts with the coefficients of the
         state-linear part ``A(p)``, the bodies loop over its pattern, and ``rhs_body`` and
@@ -137,6 +142,7 @@ class CFunctions:
     rhs_q_body: str = ""
     jac_q_body: str = ""
     sparse: bool = False
+    rhs_q_block_body: str = ""
 
     @property
     def n_jac(self) -> int:
@@ -150,7 +156,7 @@ class CFunctions:
         for part in (self.n_states, self.n_inputs, self.n_parameters, self.n_outputs,
                      self.rhs_body, self.outputs_body, self.jac_body, self.jac_index,
                      self.n_derived, self.pre_body, self.rhs_q_body, self.jac_q_body,
-                     self.sparse):
+                     self.sparse, self.rhs_q_block_body):
             h.update(repr(part).encode())
             h.update(b"\0")
         return h.hexdigest()
@@ -299,5 +305,20 @@ def _emit(system: "ODESystem", cse: bool, sparse: bool) -> CFunctions:
                       cse),
         rhs_q_body=body(rewritten[:n], "dx", qnames, "right-hand side", system.name, cse),
         jac_q_body=body(rewritten[n:], "jac", qnames, "Jacobian", system.name, cse),
+        rhs_q_block_body=body(rewritten[:n], "dx", _block_names(qnames), "right-hand side",
+                              system.name, cse, rows=[f"{i} * BG_B + b" for i in range(n)]),
         **common,  # type: ignore[arg-type]
     )
+
+
+_ELEMENT = re.compile(r"^([a-z]+)\[(\d+)\]$")
+
+
+def _block_names(names: Mapping[sympy.Symbol, str]) -> dict[sympy.Symbol, str]:
+    """``x[i]`` -> ``x[i * BG_B + b]``: element ``i`` of sample ``b`` in a block of ``BG_B``."""
+    out = {}
+    for s, n in names.items():
+        m = _ELEMENT.match(n)
+        assert m is not None  # names are array elements built above
+        out[s] = f"{m.group(1)}[{m.group(2)} * BG_B + b]"
+    return out

@@ -135,7 +135,7 @@ def check(pr: CPrinter, what: str, system_name: str) -> None:
 
 
 def body(exprs: Sequence[sympy.Expr], target: str, names: Mapping[sympy.Symbol, str],
-         what: str, system_name: str, cse: bool, *, rows: Sequence[int] | None = None,
+         what: str, system_name: str, cse: bool, *, rows: Sequence[int | str] | None = None,
          op: str = "=") -> str:
     """Statements ``{target}[row] {op} expr;`` (``rows`` default 0, 1, ...), with CSE temporaries
     ``cse_k`` declared first when ``cse``."""
@@ -150,7 +150,7 @@ def body(exprs: Sequence[sympy.Expr], target: str, names: Mapping[sympy.Symbol, 
     for s, _ in repl:
         allnames[s] = s.name
     pr = CPrinter(allnames)
-    idx = range(len(reduced)) if rows is None else rows
+    idx: Sequence[int | str] = range(len(reduced)) if rows is None else rows
     lines: list[str] = []
     try:
         for s, e in repl:
