@@ -50,7 +50,7 @@ from bondgraph.symbols import Input, Parameter
 
 from .encoder import Encoder
 from .errors import StageModelError
-from .obstruction import WALL_INPUT, Obstruction, WallContact
+from .obstruction import WALL_INPUT, Obstruction, WallContact, close_contact
 from .params import CALIBRATED, StageParams
 
 __all__ = ["FrictionModel", "StageModel", "build_stage", "HBridge"]
@@ -242,7 +242,8 @@ def _compile(friction: FrictionModel, exponent: float, wall_side: int | None) ->
         ground.append(wall.flange_a)
     m.connect(*nut)
     m.connect(*ground)
-    return m.compile()
+    system = m.compile()
+    return system if wall_side is None else close_contact(system, "wall", wall_side)
 
 
 def build_stage(params: StageParams = CALIBRATED, *, friction: FrictionModel = FrictionModel.SMOOTH,

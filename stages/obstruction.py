@@ -2,13 +2,20 @@
 
 None of them needs a code change: they are inputs and parameters of the compiled stage.
 
-* :class:`Wall`: a contact spring that pushes back only while the carriage penetrates the wall
-  (a smooth ramp ``k * (d + sqrt(d^2 + delta^2)) / 2`` of the penetration ``d``, so the ODE stays
-  smooth for any solver). It is gated by the input ``"wall.active"`` (0: absent, 1: present), which
-  :func:`stages.sim.run_closed_loop` drives from ``t_on`` / ``t_off``; its position, stiffness
-  and smoothing length are parameters of the compiled model. The wall is spring-only: the stage's
-  own damping (back-EMF and viscous friction, about 5e5 N*s/m reflected to the carriage against a
-  reflected inertia of about 16 t) damps the contact.
+* :class:`Wall`: a one-sided contact, a spring and a damper in parallel that act only while
+  the carriage penetrates the wall. With the penetration ``d`` and ``s = clip(d / delta, 0, 1)``
+  over the smoothing length ``delta``::
+
+      F = k * ramp(d) + c * sigma(d) * v,   ramp(d) = delta * s**2 / 2 + max(d - delta, 0),
+                                            sigma(d) = s**2 * (3 - 2 s)
+
+  ``ramp`` is C1 (it is ``d - delta/2`` once in contact), ``sigma`` is a C1 smooth step from 0
+  to 1, so the force is exactly zero off the wall, continuous at first touch (no impulsive
+  damper force) and its Jacobian bounded, which fixed-step RK4 and the stiff solvers both need;
+  the damper only dissipates (``F_d v = c sigma v**2 >= 0``). The wall is gated by the input
+  ``"wall.active"`` (0: absent, 1: present), which :func:`stages.sim.run_closed_loop` drives
+  from ``t_on`` / ``t_off``; position, stiffness, damping and smoothing length are parameters of
+  the compiled model, and the output ``"wall.force"`` is the contact force [N].
 * an added load: a time function ``load(t)`` [N] on the load input ``P`` (opposing positive
   motion, as in the paper's Eq. (4)).
 * :class:`FrictionChange`: at time ``t`` the friction parameters are replaced (e.g. scaled by
@@ -23,19 +30,21 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, Callable, ClassVar, Mapping
 
 import sympy
 
+from bondgraph import ODESystem
 from bondgraph.components.base import BuildContext, Component, Domain
-from bondgraph.elements import C
+from bondgraph.elements import C, R
 from bondgraph.symbols import Input, Parameter
 
 from .errors import StageParameterError
 
-__all__ = ["Wall", "FrictionChange", "Obstruction", "WallContact", "WALL_INPUT"]
+__all__ = ["Wall", "FrictionChange", "Obstruction", "WallContact", "WALL_INPUT", "close_contact"]
 
 #: Name of the gate input of the wall (0: absent, 1: present).
 WALL_INPUT = "wall.active"
@@ -67,6 +76,9 @@ class Wall:
         24 V is several kN).
     smoothing : float
         Length over which the contact force ramps in [m] (default 1e-6).
+    damping : float
+        Contact damping [N*s/m] (>= 0), acting only while penetrating (default 2e5: about 0.07
+        of critical for the calibrated stage, whose reflected mass is about 2e4 kg, on 1e8 N/m).
     t_on, t_off : float
         Times at which the wall appears and disappears [s].
     """
@@ -75,6 +87,7 @@ class Wall:
     side: int = 1
     stiffness: float = 1e8
     smoothing: float = 1e-6
+    damping: float = 2e5
     t_on: float = 0.0
     t_off: float = math.inf
 
@@ -91,6 +104,7 @@ class Wall:
                                       f"got {self.side!r}")
         _pos("Wall", "stiffness", self.stiffness, "N/m")
         _pos("Wall", "smoothing", self.smoothing, "m")
+        _pos("Wall", "damping", self.damping, "N*s/m", allow_zero=True)
         if not float(self.t_off) > float(self.t_on):
             raise StageParameterError(f"Wall: t_off = {self.t_off} s must be after t_on = "
                                       f"{self.t_on} s")
@@ -102,7 +116,7 @@ class Wall:
     def parameter_values(self) -> dict[str, float]:
         """Values of the wall's parameters in the compiled stage."""
         return {"wall.position": float(self.position), "wall.stiffness": float(self.stiffness),
-                "wall.smoothing": float(self.smoothing)}
+                "wall.smoothing": float(self.smoothing), "wall.damping": float(self.damping)}
 
 
 @dataclass(frozen=True)
@@ -158,13 +172,31 @@ class Obstruction:
         return float(self.load(t)) if callable(self.load) else float(self.load)
 
 
+def _ramp(d: Any, delta: Any) -> Any:
+    """C1 ramp of the penetration ``d``: 0 off the wall, ``d**2/(2 delta)`` while ramping in,
+    ``d - delta/2`` beyond ``delta`` [m]."""
+    r = sympy.Min(sympy.Max(d, 0), delta)
+    return r ** 2 / (2 * delta) + sympy.Max(d - delta, 0)
+
+
+def _contact(d: Any, delta: Any) -> Any:
+    """C1 smooth step from 0 (off the wall) to 1 (penetration ``>= delta``) [-]."""
+    s = sympy.Min(sympy.Max(d, 0), delta) / delta
+    return s ** 2 * (3 - 2 * s)
+
+
 @dataclass(frozen=True, eq=False, repr=False)
 class WallContact(Component):
-    """One-sided contact spring between ``flange_b`` (the carriage) and ``flange_a`` (the frame).
+    """One-sided contact between ``flange_b`` (the carriage) and ``flange_a`` (the frame): a
+    spring and a damper in parallel, acting only while the carriage penetrates the wall.
 
-    States: ``q`` [m], the carriage position (start ``start``). Inputs: ``"<name>.active"``.
-    Parameters: ``position`` [m], ``stiffness`` [N/m], ``smoothing`` [m]; ``side`` (+1/-1) is
-    structural.
+    States: ``q`` [m], the carriage position (start ``start``). Inputs: ``"<name>.active"``
+    (the gate) and ``"<name>.contact"``, the damper's modulating signal: :func:`close_contact`
+    replaces it by the smooth contact indicator of the state ``q`` once the stage is compiled
+    (bond-graph laws see only their own port, parameters and inputs; a state-modulated
+    resistor is a resistor modulated by a signal computed from that state). Parameters:
+    ``position`` [m], ``stiffness`` [N/m], ``smoothing`` [m], ``damping`` [N*s/m]; ``side``
+    (+1/-1) is structural.
     """
 
     name: str
@@ -172,26 +204,69 @@ class WallContact(Component):
     position: float = 0.0
     stiffness: float = 1e8
     smoothing: float = 1e-6
+    damping: float = 2e5
     start: float = 0.0
     PORTS: ClassVar = (("flange_a", Domain.TRANSLATIONAL), ("flange_b", Domain.TRANSLATIONAL))
 
     def check(self) -> None:
-        Wall(self.position, self.side, self.stiffness, self.smoothing)
+        Wall(self.position, self.side, self.stiffness, self.smoothing, self.damping)
 
     def build(self, ctx: BuildContext) -> None:
         q = ctx.qual(self)
         gate = Input(f"{q}.active", "1", "wall present (1) or absent (0)")
+        contact = Input(f"{q}.contact", "1", "contact indicator of the damper (closed by "
+                        "close_contact)")
         pars = {"position": Parameter(f"{q}.position", float(self.position), "m",
                                       "carriage position where contact begins"),
                 "stiffness": Parameter(f"{q}.stiffness", float(self.stiffness), "N/m",
                                        "contact stiffness"),
                 "smoothing": Parameter(f"{q}.smoothing", float(self.smoothing), "m",
                                        "length over which the contact force ramps in")}
+        damping = Parameter(f"{q}.damping", float(self.damping), "N*s/m",
+                            "contact damping while penetrating")
         side = sympy.Integer(self.side)
 
         def law(x: Any, position: Any, stiffness: Any, smoothing: Any) -> Any:
             d = side * (x - position)  # penetration
-            return gate.symbol * side * stiffness * (d + sympy.sqrt(d ** 2 + smoothing ** 2)) / 2
+            return gate.symbol * side * stiffness * _ramp(d, smoothing)
         ctx.bg.connect(ctx.branch(self, self.flange_b, self.flange_a),
                        C(q, law=law, params=pars, uses=(gate,), state_name=f"{q}.q",
                          start=float(self.start), state_unit="m"))
+        # in parallel (its own branch): same relative velocity, forces add
+        ctx.bg.connect(ctx.branch(self, self.flange_b, self.flange_a),
+                       R(f"{q}.damper", effort_law=lambda v, c: gate.symbol * contact.symbol
+                         * c * v, params={"c": damping}, uses=(gate, contact), unit="N"))
+
+
+def close_contact(system: ODESystem, name: str = "wall", side: int = 1) -> ODESystem:
+    """Feed the wall's contact indicator into its damper: the input ``"<name>.contact"`` becomes
+    ``sigma(side * (q - position))`` of the wall state ``q``, and the output ``"<name>.force"``
+    (the contact force on the carriage [N], positive pushing it back from a ``side = +1`` wall)
+    is added.
+
+    Parameters
+    ----------
+    system : ODESystem
+        A compiled model with a :class:`WallContact` called ``name``.
+    name : str
+        The contact's name.
+    side : int
+        Its side (+1 / -1).
+    """
+    x = system.state_symbols[system.state_index(f"{name}.q")]
+    par = {n: system.parameter(f"{name}.{n}").symbol
+           for n in ("position", "stiffness", "smoothing", "damping")}
+    gate = system.input_symbols[system.input_index(f"{name}.active")]
+    sig = system.input_symbols[system.input_index(f"{name}.contact")]
+    d = side * (x - par["position"])
+    sub = {sig: _contact(d, par["smoothing"])}
+    closed = dataclasses.replace(
+        system, inputs=tuple(u for u in system.inputs if u.symbol != sig),
+        rhs=tuple(e.xreplace(sub) for e in system.rhs),
+        outputs=tuple(dataclasses.replace(o, expr=o.expr.xreplace(sub)) for o in system.outputs),
+        bond_values=tuple((e.xreplace(sub), f.xreplace(sub)) for e, f in system.bond_values))
+    v = sympy.Symbol("v")
+    rate = dict(zip(system.state_symbols, system.rhs))[x]     # dq/dt: the carriage velocity
+    force = gate * side * (par["stiffness"] * _ramp(d, par["smoothing"])
+                           + par["damping"] * _contact(d, par["smoothing"]) * v * side)
+    return closed.with_outputs({f"{name}.force": force.xreplace({v: rate.xreplace(sub)})})

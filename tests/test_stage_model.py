@@ -199,3 +199,49 @@ def test_wall_stops_the_carriage_at_stall_force_over_stiffness():
     assert free[st.position_output][-1] > 5e-3
     with pytest.raises(StageParameterError, match="side must be"):
         Wall(position=0.0, side=0)
+
+
+def test_wall_contact_force_is_zero_off_the_wall_and_dissipative_on_it():
+    from bondgraph import BoundModel
+    k, c, delta, x_w = 1e8, 3e5, 1e-6, 0.3e-3
+    wall = Wall(position=x_w, stiffness=k, damping=c, smoothing=delta)
+    st = build_stage(CALIBRATED, obstruction=Obstruction(wall=wall))
+    s = st.system
+    bm = BoundModel(s, st.parameter_values())
+    iw, iF = s.state_index("motor.rotor.w"), s.output_names.index("wall.force")
+    p = CALIBRATED
+    w_of = lambda v: v * p.Kg / p.screw_ratio  # noqa: E731  carriage velocity -> motor speed
+
+    def state(x, v):
+        return s.state_vector({"motor.L.i": 0.0, "motor.rotor.w": w_of(v), "position.s": x,
+                               "wall.q": x})
+
+    def force(x, v, gate=1.0):
+        return bm.outputs(state(x, v), np.array([0.0, 0.0, gate]))[iF]
+
+    def accel(x, v, gate=1.0):
+        return bm.rhs(state(x, v), np.array([0.0, 0.0, gate]))[iw]
+
+    # off the wall (and at the wall's surface) the contact does nothing, whatever the velocity
+    for x in (x_w - 1e-3, x_w - 1e-6, x_w):
+        for v in (-10e-3, 0.0, 10e-3):
+            assert force(x, v) == 0.0
+            assert accel(x, v) == accel(x, v, gate=0.0)
+    # penetrating by d >> delta at rest: the spring alone, k (d - delta / 2) (C1 ramp-in)
+    d = 20e-6
+    assert force(x_w + d, 0.0) == pytest.approx(k * (d - delta / 2), rel=1e-12)
+    # moving, the damper adds c v: it opposes the motion both ways (power c v^2 >= 0) ...
+    for v in (-5e-3, 5e-3):
+        assert force(x_w + d, v) - force(x_w + d, 0.0) == pytest.approx(c * v, rel=1e-9)
+        # ... and in the dynamics it decelerates the carriage, more with more damping
+        weak = build_stage(CALIBRATED, obstruction=Obstruction(wall=Wall(
+            position=x_w, stiffness=k, damping=0.0, smoothing=delta)))
+        bw = BoundModel(weak.system, weak.parameter_values())
+        a_none = bw.rhs(state(x_w + d, v), np.array([0.0, 0.0, 1.0]))[iw]
+        assert (accel(x_w + d, v) - a_none) * v < 0
+    # continuous at first touch and through the ramp-in (no impulsive force for the solvers)
+    assert force(x_w + 1e-12, 5e-3) < 1e-3
+    below, above = force(x_w + delta * (1 - 1e-9), 5e-3), force(x_w + delta * (1 + 1e-9), 5e-3)
+    assert below == pytest.approx(above, rel=1e-6)
+    with pytest.raises(StageParameterError, match="damping must be"):
+        Wall(position=0.0, damping=-1.0)
