@@ -363,8 +363,7 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     moves_right = float(np.max(dom_a[k05].real)) > float(np.max(dom_a[k1].real))
     rows.append(ReproductionRow("5b", "dominant roots vs stiffness",
                                 "real (stiff) -> move right -> complex pair (too soft)",
-                                f"stiff: {_fmt(dom_a[k1])}; x0.5: {_fmt(dom_a[k05])}; "
-                                f"x{SOFT_SCALE:g}: {_fmt(dom_a[int(np.argmin(np.abs(scales - SOFT_SCALE)))])}",
+                                f"stiff: {_fmt(dom_a[k1])}; x0.5 (soft): {_fmt(dom_a[k05])}",
                                 "yes" if stiff_real and soft_complex and moves_right else "no"))
     bar.update()
     bar.close()

@@ -8,7 +8,8 @@ import pytest
 
 from bondgraph.codegen import Backend, CodegenWarning, compiler_available
 from stages import (CALIBRATED, PAPER_K, FrictionChange, FrictionModel, Obstruction,
-                    PDController, StageParameterError, StageSignalError, Wall, build_stage, make_plant_stepper, run_closed_loop)
+                    PDController, StageParameterError, StageSignalError, Wall, build_stage,
+                    make_plant_stepper, run_closed_loop)
 
 
 @pytest.fixture(scope="module")
