@@ -38,6 +38,7 @@ from scipy.integrate import solve_ivp
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 from bondgraph import Method, Stepper, numeric_functions, simulate  # noqa: E402
+from bondgraph.numeric import BoundModel  # noqa: E402
 from bondgraph.codegen import emit_c  # noqa: E402
 from bondgraph.codegen.backends import Backend, make_backend  # noqa: E402
 from bondgraph.codegen.closed_loop import PDController, compile_closed_loop  # noqa: E402
@@ -108,10 +109,20 @@ def bench_rhs(rep: int, quick: bool, cache: str) -> dict[str, float]:
     compiled = median_time(lambda: lib.bg_rhs_loop(n_c, xb, ub, pb, db, 1), rep) / n_c
     plain = median_time(lambda: lib.bg_rhs_loop(n_c, xb, ub, pb, db, 0), rep) / n_c
     n = 100_000 if not quick else 20_000
-    cffi_call = per_call(lambda: lib.bg_rhs(xb, ub, pb, db), n, rep)
+    cffi_4ptr = per_call(lambda: lib.bg_rhs(xb, ub, pb, db), n, rep)
+    ev = cb.rhs_evaluator(p)
+    ev.x[:], ev.u[:] = x, u
+    call = ev.call
+    cffi_call = per_call(call, n, rep)                 # one pointer, state already in place
+    cffi_empty = per_call(lib.bg_nq, n, rep)           # the floor: a cffi call without arguments
     fns = numeric_functions(s)
     pl = p.tolist()
-    gen_py = per_call(lambda: fns.rhs_scalar(x, u, pl), n, rep)
+    gen_py_unbound = per_call(lambda: fns.rhs_scalar(x, u, pl), n, rep)
+    bound = BoundModel(s).rhs_list                     # what Stepper evaluates
+    gen_py = per_call(lambda: bound(x, u), n, rep)
+    ev.call()
+    assert np.allclose(ev.dx, fns.rhs_scalar(x, u, pl), rtol=1e-12)
+    assert np.allclose(bound(x, u), fns.rhs_scalar(x, u, pl), rtol=1e-12)
     xa, ua, pa = np.array(x), np.array(u), p
     gen_np = per_call(lambda: fns.rhs_vector(xa, ua, pa), n // 5, rep)
     hp = hand_rhs_python(pl)
@@ -119,8 +130,12 @@ def bench_rhs(rep: int, quick: bool, cache: str) -> dict[str, float]:
     hn = hand_rhs_numpy(p)
     hand_np = per_call(lambda: hn(xa, ua), n // 5, rep)
     assert np.allclose(hp(x, u), fns.rhs_scalar(x, u, pl), rtol=1e-12)
-    return {"rhs_compiled_ns": compiled * 1e9, "rhs_compiled_unhoisted_ns": plain * 1e9, "rhs_cffi_call_ns": cffi_call * 1e9,
-            "rhs_generated_python_ns": gen_py * 1e9, "rhs_generated_numpy_ns": gen_np * 1e9,
+    return {"rhs_compiled_ns": compiled * 1e9, "rhs_compiled_unhoisted_ns": plain * 1e9,
+            "rhs_cffi_call_ns": cffi_call * 1e9, "rhs_cffi_4ptr_ns": cffi_4ptr * 1e9,
+            "cffi_empty_call_ns": cffi_empty * 1e9,
+            "rhs_generated_python_ns": gen_py * 1e9,
+            "rhs_generated_python_unbound_ns": gen_py_unbound * 1e9,
+            "rhs_generated_numpy_ns": gen_np * 1e9,
             "rhs_hand_python_ns": hand_py * 1e9, "rhs_hand_numpy_ns": hand_np * 1e9}
 
 
@@ -147,8 +162,9 @@ def bench_tick(rep: int, quick: bool, cache: str, sub: int) -> dict[str, float]:
     x, u = [1.0, 200.0, 0.001], [12.0, 0.0]
     n = 20_000 if not quick else 4000
     tk.set_state(x)
-    adv = tk.advance
-    compiled = per_call(lambda: adv(12.0, 0.0), n, rep)
+    tick, adv = tk.tick, tk.advance
+    compiled = per_call(lambda: tick(12.0, 0.0), n, rep)
+    compiled_checked = per_call(lambda: adv(12.0, 0.0), n, rep)
     compiled_list = per_call(lambda: tk.step_list(x, u), n, rep)
     python = per_call(lambda: st.step_list(x, u), n // 20, rep)
     m = st.model
@@ -163,6 +179,7 @@ def bench_tick(rep: int, quick: bool, cache: str, sub: int) -> dict[str, float]:
     scipy_rk45 = median_time(lambda: scipy_ticks("RK45"), max(rep // 2, 1)) / ticks
     scipy_lsoda = median_time(lambda: scipy_ticks("LSODA"), max(rep // 2, 1)) / ticks
     return {"tick_substeps": sub, "tick_compiled_us": compiled * 1e6,
+            "tick_compiled_advance_us": compiled_checked * 1e6,
             "tick_compiled_lists_us": compiled_list * 1e6,
             "tick_python_stepper_us": python * 1e6, "tick_scipy_rk45_us": scipy_rk45 * 1e6,
             "tick_scipy_lsoda_us": scipy_lsoda * 1e6}
@@ -175,23 +192,29 @@ def sweep_reference(seconds: float) -> np.ndarray:
 
 
 def python_controller_compiled(tk: Any, ref: np.ndarray, pd: PDController) -> list[float]:
-    """The PD loop in Python; the twin is the compiled ticker advanced in place."""
+    """The PD loop in Python; the twin is the compiled ticker advanced in place, its tick
+    returning the encoder position (``measure="encoder.s"``)."""
     tk.set_state([0.0, 0.0, 0.0])
-    xb, adv = tk.x, tk.advance
+    tick = tk.tick
     lo, hi = pd.limits
     pending = eprev = 0.0
     c = pd.counts_per_unit
     kp, kd = pd.kp, pd.kd
     floor = math.floor
-    for k, r in enumerate(ref.tolist()):
-        yq = floor(xb[2] * c + 0.5) / c
-        e = r - yq
-        d = 0.0 if k == 0 else (e - eprev) / DT
+    y = 0.0
+    refs = ref.tolist()
+    e = refs[0] - floor(y * c + 0.5) / c              # tick 0: no derivative
+    v = kp * e
+    eprev = e
+    y = tick(pending, 0.0)
+    pending = lo if v < lo else (hi if v > hi else v)
+    for r in refs[1:]:
+        e = r - floor(y * c + 0.5) / c
+        v = kp * e + kd * ((e - eprev) / DT)
         eprev = e
-        v = kp * e + kd * d
-        v = lo if v < lo else (hi if v > hi else v)
-        adv(pending, 0.0)
-        pending = v
+        y = tick(pending, 0.0)
+        pending = lo if v < lo else (hi if v > hi else v)
+    xb = tk.x
     return [xb[0], xb[1], xb[2]]
 
 
@@ -218,7 +241,7 @@ def bench_sweep(rep: int, quick: bool, cache: str, sub: int) -> dict[str, float]
     seconds = 25.0
     ref = sweep_reference(seconds)
     pd = PDController(kp=5e4, kd=200.0, u_max=24.0, counts_per_unit=COUNTS)
-    tk = make_backend(s, Backend.C, cache=cache).ticker(DT, substeps=sub)
+    tk = make_backend(s, Backend.C, cache=cache).ticker(DT, substeps=sub, measure="encoder.s")
     loop = compile_closed_loop(s, actuator="V", position="encoder.s", substeps=sub, cache=cache)
     r_py = max(rep // 3, 1)
     t_pyc = median_time(lambda: python_controller_compiled(tk, ref, pd), r_py)
@@ -290,23 +313,29 @@ def bench_chain(quick: bool) -> dict[str, float]:
             assert be.module.compiled
         out[f"chain{n}_build_s"] = t1 - t0
         out[f"chain{n}_generate_s"] = t2 - t1
-        out[f"chain{n}_generate_compile_s"] = t3 - t1   # includes a second emit_c
+        out[f"chain{n}_generate_compile_s"] = t3 - t1   # the second emit_c is cached
         out[f"chain{n}_total_s"] = (t1 - t0) + (t3 - t1)
     a, b = sizes
     out["chain_growth_exponent"] = math.log(out[f"chain{b}_total_s"] / out[f"chain{a}_total_s"]
                                             ) / math.log(b / a)
+    out["chain_generate_growth_exponent"] = math.log(
+        out[f"chain{b}_generate_s"] / out[f"chain{a}_generate_s"]) / math.log(b / a)
     return out
 
 
 ROWS = [  # (key, label, unit, target, baseline key)
     ("rhs_compiled_ns", "rhs, compiled compute (loop in C)", "ns/eval", "<= 50", "rhs_hand_python_ns"),
     ("rhs_compiled_unhoisted_ns", "  same, without hoisting parameter subexpressions", "ns/eval", "", "rhs_hand_python_ns"),
-    ("rhs_cffi_call_ns", "rhs, compiled, called from Python (cffi)", "ns/call", "<= 500", "rhs_hand_python_ns"),
-    ("rhs_generated_python_ns", "rhs, generated Python (lambdify+CSE, math)", "ns/call", "<= 1000", "rhs_hand_python_ns"),
+    ("rhs_cffi_call_ns", "rhs, compiled, from Python (cffi, one buffer)", "ns/call", "<= 500", "rhs_hand_python_ns"),
+    ("rhs_cffi_4ptr_ns", "  same, four pointer arguments (x, u, p, dx)", "ns/call", "", "rhs_hand_python_ns"),
+    ("cffi_empty_call_ns", "  floor: a cffi call without arguments", "ns/call", "", None),
+    ("rhs_generated_python_ns", "rhs, generated Python, parameters bound", "ns/call", "<= 1000", "rhs_hand_python_ns"),
+    ("rhs_generated_python_unbound_ns", "  same, rhs_scalar(x, u, p) (lambdify+CSE)", "ns/call", "", "rhs_hand_python_ns"),
     ("rhs_generated_numpy_ns", "rhs, generated numpy", "ns/call", "", "rhs_hand_numpy_ns"),
     ("rhs_hand_python_ns", "  baseline: hand-written Python rhs", "ns/call", "", None),
     ("rhs_hand_numpy_ns", "  baseline: hand-written numpy rhs (A x + B u)", "ns/call", "", None),
-    ("tick_compiled_us", "1 ms tick, compiled, from Python", "us", "<= 5", "tick_scipy_rk45_us"),
+    ("tick_compiled_us", "1 ms tick, compiled, from Python (tick)", "us", "<= 5", "tick_scipy_rk45_us"),
+    ("tick_compiled_advance_us", "  same, advance (checks the status)", "us", "", "tick_scipy_rk45_us"),
     ("tick_compiled_lists_us", "  same, state passed in and out as lists", "us", "", "tick_scipy_rk45_us"),
     ("tick_python_stepper_us", "  baseline: Python Stepper (generated rhs)", "us", "", "tick_scipy_rk45_us"),
     ("tick_scipy_rk45_us", "  baseline: solve_ivp RK45 restarted per tick", "us", "", None),
@@ -321,7 +350,9 @@ ROWS = [  # (key, label, unit, target, baseline key)
     ("chain500_total_s", "chain N=500: build + generate C + compile", "s", "<= 10", None),
     ("chain500_build_s", "  of which build (Model + compile)", "s", "", None),
     ("chain500_generate_compile_s", "  of which generate C + cffi compile", "s", "", None),
+    ("chain500_generate_s", "  of which generate C (emit_c)", "s", "", None),
     ("chain_growth_exponent", "  growth exponent (N=100 -> 500)", "1", "~1", None),
+    ("chain_generate_growth_exponent", "  growth exponent of emit_c alone", "1", "~1", None),
 ]
 
 

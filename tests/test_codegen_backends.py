@@ -262,3 +262,46 @@ def test_bad_shapes_are_reported() -> None:
         nb.rhs([0.0, 0.0], [1.0, 0.0])
     with pytest.raises(Exception, match="substeps must be a positive integer"):
         nb.simulate_fixed(np.zeros(3), [1.0, 0.0], 1e-3, nsteps=2, substeps=0)
+
+
+# ------------------------------------------------------------------------------ fast paths
+@needs_cc
+@pytest.mark.parametrize("method", [Method.RK4, Method.EULER])
+def test_blocked_batch_is_bitwise_the_per_sample_loop(cache, method) -> None:  # type: ignore[no-untyped-def]
+    """13 samples (one full block of 8 and a padded one), parameters per sample."""
+    s = stage_model()
+    cb = make_backend(s, Backend.C, cache=cache)
+    X, U, P = _points(s, np.random.default_rng(5), 13)
+    got = cb.step_batch(X, U[0], P, dt=1e-4, substeps=3, nsteps=4, method=method)
+    for k in range(13):
+        one = cb.simulate_fixed(X[k], U[0], 1e-4, nsteps=4, substeps=3, method=method, p=P[k])
+        assert np.array_equal(got[k], one.x[-1])
+
+
+@needs_cc
+def test_ticker_tick_returns_the_measured_state_or_output(cache) -> None:  # type: ignore[no-untyped-def]
+    s = stage_model()
+    cb = make_backend(s, Backend.C, cache=cache)
+    ref = cb.simulate_fixed(s.x0, [24.0, 1.0], 1e-3, nsteps=3, substeps=4)
+    for name, col in (("encoder.s", ref.x[:, 2]), ("ammeter.i", ref.y[:, 1])):
+        tk = cb.ticker(1e-3, substeps=4, measure=name)
+        tk.set_state(s.x0)
+        got = [tk.tick(24.0, 1.0), tk.advance(24.0, 1.0), tk.tick(24.0, 1.0)]
+        _close(got, col[1:])
+        assert tk.status == 0
+    assert cb.ticker(1e-3).tick(24.0, 0.0) == 0.0
+    with pytest.raises(Exception, match="measure 'nope' is neither a state nor an output"):
+        cb.ticker(1e-3, measure="nope")
+
+
+@needs_cc
+def test_rhs_evaluator_on_one_buffer(cache) -> None:  # type: ignore[no-untyped-def]
+    s = stage_model()
+    cb, nb = make_backend(s, Backend.C, cache=cache), make_backend(s, Backend.NUMPY)
+    p = s.parameter_vector() * 1.1
+    ev = cb.rhs_evaluator(p)
+    ev.x[:] = [1.0, 2.0, 3.0]
+    ev.u[:] = [24.0, -1.0]
+    ev.call()
+    _close(ev.dx, nb.rhs([1.0, 2.0, 3.0], [24.0, -1.0], p))
+    _close(ev([0.5, 0.0, 0.0], [1.0, 0.0]), nb.rhs([0.5, 0.0, 0.0], [1.0, 0.0], p))
