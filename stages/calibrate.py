@@ -310,7 +310,8 @@ def twin_features(stage: Any, params: Any = None, *, runs: list[OpenLoopRun] | N
     return feats
 
 
-def _step_arrays(stage: Any, params: Any, step: Any) -> tuple[np.ndarray, ...]:
+def _step_arrays(stage: Any, params: Any, step: Any
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     res = step_response(stage, params) if step is None else step
     return res.t, res.x, res.v, res.u
 

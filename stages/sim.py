@@ -29,7 +29,7 @@ import functools
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Any, Callable, Protocol
+from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 
@@ -98,7 +98,7 @@ def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: Stag
     if not isinstance(backend, Backend):
         raise StageSignalError(f"make_plant_stepper: backend must be a bondgraph.codegen.Backend "
                                f"(Backend.C or Backend.NUMPY), got {backend!r}")
-    values = model.parameter_values(params)
+    values: Mapping[Any, float] = model.parameter_values(params)
     if model.friction is FrictionModel.STICK_SLIP:
         assert model.friction_input is not None
         return StickSlipStepper(model.system, model.friction_input, model.velocity_output,
@@ -343,7 +343,8 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
     Y = np.empty((len(io), n + 1))
     bounds = [k for k, _ in segments] + [n + 1]
     for (k0, pk), k1 in zip(segments, bounds[1:]):
-        Y[:, k0:k1] = BoundModel(sysm, model.parameter_values(pk)).outputs_batch(
+        pv: Mapping[Any, float] = model.parameter_values(pk)
+        Y[:, k0:k1] = BoundModel(sysm, pv).outputs_batch(
             Xa[:, k0:k1], U[:, k0:k1])
     return ClosedLoopResult(t, np.asarray(ref), Xa[ix].copy(), np.asarray(cnt, dtype=np.int64),
                             np.asarray(volt), Y[ii], Y[ivel])
