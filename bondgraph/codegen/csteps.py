@@ -24,11 +24,18 @@ from typing import Mapping
 from ..stepper import Method
 from .cemit import CFunctions, CodegenError, c_identifier
 
-__all__ = ["METHOD_CODES", "step_functions", "work_size"]
+__all__ = ["METHOD_CODES", "STATUS", "step_functions", "work_size"]
 
 #: Integer code of each :class:`~bondgraph.stepper.Method` in the generated ``P_step``.
 METHOD_CODES: Mapping[Method, int] = {Method.EULER: 0, Method.RK4: 1,
                                       Method.IMPLICIT_EULER: 2, Method.TRAPEZOIDAL: 3}
+
+
+#: What each non-zero return code of ``P_step`` means (for error messages).
+STATUS: Mapping[int, str] = {
+    1: "the Newton iteration of the implicit step did not converge; reduce dt or raise substeps",
+    2: "the Newton matrix of the implicit step is singular",
+    3: "unknown integration method"}
 
 
 def work_size(n_states: int) -> int:
