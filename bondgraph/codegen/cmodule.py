@@ -218,7 +218,7 @@ static int bg_step_blocks(int method, long N, double *X, const double *U, long s
 {{
     double xs[{n} * BG_B], us[{m} * BG_B], ps[{npar} * BG_B], qs[bg_NQ * BG_B], qk[bg_NQ];
     const double h = dt / (double)nsub;
-    if (sp == 0) bg_pre(P, qk);
+    bg_pre(P, qk);                      /* shared parameters: once for all samples */
     for (long k0 = 0; k0 < N; k0 += BG_B) {{
         const long nb = N - k0 < BG_B ? N - k0 : BG_B;
         for (int b = 0; b < BG_B; ++b) {{
