@@ -25,7 +25,6 @@ import json
 import math
 import os
 import platform
-import statistics
 import sys
 import tempfile
 import time
@@ -35,26 +34,29 @@ from typing import Any, Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bondgraph import Method, Stepper, numeric_functions, simulate  # noqa: E402
 from bondgraph.numeric import BoundModel  # noqa: E402
 from bondgraph.codegen import emit_c  # noqa: E402
 from bondgraph.codegen.backends import Backend, make_backend  # noqa: E402
 from bondgraph.codegen.closed_loop import PDController, compile_closed_loop  # noqa: E402
-from test_codegen_backends import chain_model, stage_model  # noqa: E402
+from _common import median_time  # noqa: E402
+
+from bondgraph.library import mass_spring_damper_chain, motor_gear_screw_carriage  # noqa: E402
+
+
+def stage_model():  # type: ignore[no-untyped-def]
+    """The linear stage's drive train (paper Table 2, viscous bearing), compiled."""
+    return motor_gear_screw_carriage().compile()
+
+
+def chain_model(n: int):  # type: ignore[no-untyped-def]
+    """The mass-spring-damper chain of the core benchmark, compiled."""
+    return mass_spring_damper_chain(n).compile()
 
 DT = 1e-3
 COUNTS = 2048 / 0.002
-
-
-def median_time(fn: Callable[[], Any], repeat: int) -> float:
-    out = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return statistics.median(out)
 
 
 def machine() -> str:

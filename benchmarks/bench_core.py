@@ -12,16 +12,16 @@ Usage: ``python benchmarks/bench_core.py [--json] [--repeat N] [--quick]``. Prin
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import platform
-import statistics
+import os
 import sys
-import time
 from typing import Any, Callable
 
 import numpy as np
 from scipy.integrate import solve_ivp
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _common import machine_meta, median_time, report  # noqa: E402
 
 from bondgraph import simulate
 from bondgraph.components import Model
@@ -53,15 +53,6 @@ def chain_rhs_numpy(n: int, m_: float = 1.0, c: float = 100.0, d: float = 0.5,
         out[1::2] = v - vprev
         return out
     return rhs
-
-
-def median_time(fn: Callable[[], Any], repeat: int) -> float:
-    ts = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -113,18 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     rows.append(dict(name="  ratio ours / hand-written", value=t_ours / t_hand, unit="x",
                      target="<= 2", ok=t_ours / t_hand <= 2))
 
-    meta = dict(date=time.strftime("%Y-%m-%d"), machine=platform.machine(),
-                python=platform.python_version(), processor=platform.processor() or "?",
-                repeat=a.repeat)
-    if a.json:
-        print(json.dumps(dict(meta=meta, rows=rows), indent=2))
-    else:
-        print(f"bondgraph core benchmarks  ({meta['date']}, {meta['machine']}, Python "
-              f"{meta['python']}, median of {a.repeat})")
-        print(f"{'benchmark':52s} {'value':>10s}  {'target':10s} ok")
-        for r in rows:
-            ok = "" if r["ok"] is None else ("yes" if r["ok"] else "NO")
-            print(f"{r['name']:52s} {r['value']:10.4g} {r['unit']:2s} {r['target']:10s} {ok}")
+    report("bondgraph core benchmarks", rows, machine_meta(a.repeat), a.json)
     return 0
 
 

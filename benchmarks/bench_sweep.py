@@ -13,32 +13,20 @@ Usage: ``python benchmarks/bench_sweep.py [--json] [--repeat N] [--quick]``. Pri
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
-import statistics
 import sys
-import time
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _common import machine_meta, median_time, report  # noqa: E402
 from bench_core import stage_model  # noqa: E402
 
 from bondgraph import Method, Stepper  # noqa: E402
 from bondgraph.batch import Adaptive, FixedStep, LogNormal, Normal, monte_carlo, sweep  # noqa: E402
 
 DT = 1e-4
-
-
-def median_time(fn: Callable[[], Any], repeat: int) -> float:
-    ts = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
 
 
 def _spin(n: int) -> int:
@@ -159,19 +147,7 @@ def main(argv: list[str] | None = None) -> int:
              unit="", target="", ok=None),
     ]
 
-    meta = dict(date=time.strftime("%Y-%m-%d"), machine=platform.machine(),
-                python=platform.python_version(), processor=platform.processor() or "?",
-                cpus=os.cpu_count(), load=os.getloadavg()[0], repeat=a.repeat)
-    if a.json:
-        print(json.dumps(dict(meta=meta, rows=rows), indent=2))
-    else:
-        print(f"bondgraph batch benchmarks  ({meta['date']}, {meta['machine']}, "
-              f"{meta['cpus']} CPUs, load {meta['load']:.2f}, Python {meta['python']}, "
-              f"median of {a.repeat})")
-        print(f"{'benchmark':52s} {'value':>10s}     {'target':10s} ok")
-        for r in rows:
-            ok = "" if r["ok"] is None else ("yes" if r["ok"] else "NO")
-            print(f"{r['name']:52s} {r['value']:10.4g} {r['unit']:3s} {r['target']:10s} {ok}")
+    report("bondgraph batch benchmarks", rows, machine_meta(a.repeat), a.json)
     return 0
 
 

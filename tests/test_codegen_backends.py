@@ -1,6 +1,6 @@
 """Numpy and compiled C backends agree with each other (to 1e-12) and with the physics.
 
-Models: the linear stage (docs/API_SUMMARY_FOR_DEVELOPERS.md), a series RLC circuit and a
+Models: the linear stage's drive train and a series RLC (bondgraph.library), and a
 20-cell mass-spring-damper chain. Compiled modules go to a temporary cache directory.
 """
 
@@ -16,10 +16,9 @@ from bondgraph import Input, Method, Stepper, simulate
 from bondgraph.codegen import CodegenError, emit_c
 from bondgraph.codegen.backends import Backend, CBackend, NumpyBackend, make_backend
 from bondgraph.codegen.cffi_build import compiler_available
-from bondgraph.components import (CurrentSensor, DCMotor, Ground, IdealGear, Inductor,
-                                  LeadScrew, Model, PositionSensor, Capacitor, Resistor,
-                                  VoltageSource)
+from bondgraph.components import Model
 from bondgraph.components import translational as tr
+from bondgraph.library import motor_gear_screw_carriage, series_rlc
 
 needs_cc = pytest.mark.skipif(not compiler_available(), reason="no C compiler or cffi")
 
@@ -29,40 +28,12 @@ R_RLC, L_RLC, C_RLC = 10.0, 1e-3, 1e-5
 
 
 def stage_model():  # type: ignore[no-untyped-def]
-    m = Model("stage")
-    src = m.add(VoltageSource("hbridge", v=Input("V")))
-    g = m.add(Ground("gnd"))
-    mot = m.add(DCMotor("motor", R=R_S, L=L_S, k=K_S, J=J_S))
-    gear = m.add(IdealGear("gear", ratio=N_S))
-    screw = m.add(LeadScrew("screw", lead=LEAD, efficiency=ETA))
-    cart = m.add(tr.Mass("carriage", m=M_S))
-    load = m.add(tr.ForceSource("load", f=Input("P")))
-    fric = m.add(tr.Damper("bearing", d=D_S))
-    fix = m.add(tr.Fixed("frame"))
-    ps = m.add(PositionSensor("encoder"))
-    cs = m.add(CurrentSensor("ammeter"))
-    m.connect(src.p, cs.p)
-    m.connect(cs.n, mot.p)
-    m.connect(mot.n, src.n, g.p)
-    m.connect(mot.shaft, gear.flange_a)
-    m.connect(gear.flange_b, screw.shaft)
-    m.connect(screw.nut, cart.flange, load.flange, fric.flange_b, ps.flange)
-    m.connect(fric.flange_a, fix.flange)
-    return m.compile()
+    return motor_gear_screw_carriage(R=R_S, L=L_S, k=K_S, J=J_S, ratio=N_S, lead=LEAD,
+                                     efficiency=ETA, m=M_S, d=D_S).compile()
 
 
 def rlc_model():  # type: ignore[no-untyped-def]
-    m = Model("rlc")
-    src = m.add(VoltageSource("src", v=Input("V")))
-    r = m.add(Resistor("R", R=R_RLC))
-    ind = m.add(Inductor("L", L=L_RLC))
-    cap = m.add(Capacitor("C", C=C_RLC))
-    gnd = m.add(Ground("gnd"))
-    m.connect(src.p, r.p)
-    m.connect(r.n, ind.p)
-    m.connect(ind.n, cap.p)
-    m.connect(cap.n, src.n, gnd.p)
-    return m.compile()
+    return series_rlc(R=R_RLC, L=L_RLC, C=C_RLC).compile()
 
 
 def chain_model(n: int = 20):  # type: ignore[no-untyped-def]

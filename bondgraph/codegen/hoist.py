@@ -65,5 +65,5 @@ def hoist(exprs: Sequence[sympy.Expr], params: Iterable[sympy.Symbol], *, prefix
             return sympy.Pow(rec(e.base), name(e.exp), evaluate=False)
         return e.func(*[rec(a) for a in e.args])
 
-    rewritten = [rec(sympy.sympify(e)) for e in exprs]
+    rewritten = [rec(sympy.sympify(e, strict=True)) for e in exprs]
     return [(s, e) for e, s in table.items()], rewritten

@@ -112,7 +112,7 @@ def affine_parts(system: "ODESystem") -> AffineParts:
     rest: list[tuple[int, sympy.Expr]] = []
     jac: dict[tuple[int, int], list[object]] = {}
     for i, f in enumerate(system.rhs):
-        coeffs, r = linear_split(sympy.sympify(f), states, varying)
+        coeffs, r = linear_split(sympy.sympify(f, strict=True), states, varying)
         for s in sorted(coeffs, key=col.__getitem__):
             if coeffs[s] != 0:
                 jac[(i, col[s])] = [len(entries), None]
