@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: venv test demo bench examples reproduce calibrate clean
+.PHONY: venv test typecheck demo bench examples reproduce calibrate clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,6 +16,9 @@ venv: $(STAMP)
 
 test: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m pytest
+
+typecheck: $(STAMP)
+	$(PY) -m mypy
 
 demo: $(STAMP)
 	MPLBACKEND=Agg $(PY) examples/demo.py

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import Enum
-from typing import TYPE_CHECKING, Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping, cast
 
 from .causality import Causality, StorageCausality
 from .elements import (GY, MGY, MTF, TF, C, De, Df, Element, I, OneJunction, R, Se, Sf,
@@ -30,12 +30,18 @@ from .graph import Bond, BondGraph, Topology
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     from .odesystem import ODESystem
 
 __all__ = ["Layout", "BondGlyph", "draw_bond_graph", "causality_table", "element_label"]
 
 Point = tuple[float, float]
+
+
+def _pt(a: Any) -> Point:
+    """A 2-vector (a transformed point) as a pair of floats."""
+    return (float(a[0]), float(a[1]))
 
 
 class Layout(Enum):
@@ -307,9 +313,9 @@ def draw_bond_graph(causality_or_system: Any, ax: "Axes | None" = None, *,
         fig, ax = plt.subplots(figsize=(fw, fh))
         fig.subplots_adjust(left=0.02, right=0.98, top=1 - 0.45 / fh,
                             bottom=(1.15 if legend else 0.1) / fh)
-    fig = ax.figure
-    renderer = fig.canvas.get_renderer()
-    px_per_pt = fig.dpi / 72.0
+    # the text extents need a renderer: an Agg-based canvas (Agg, TkAgg, QtAgg, ...) has one
+    renderer = cast("FigureCanvasAgg", ax.figure.canvas).get_renderer()
+    px_per_pt = ax.figure.dpi / 72.0
     tick = 5.0 * px_per_pt  # half-length of a stroke [px]
     gap = 2.5 * px_per_pt
     pad = 0.45 * unit
@@ -350,7 +356,7 @@ def draw_bond_graph(causality_or_system: Any, ax: "Axes | None" = None, *,
             txt.set_position(pos[k])
     to_px = ax.transData.transform
     to_data = ax.transData.inverted().transform
-    centre = {k: tuple(float(v) for v in to_px(p)) for k, p in pos.items()}
+    centre = {k: _pt(to_px(p)) for k, p in pos.items()}
 
     glyphs: list[BondGlyph] = []
     for b in topo.bonds:
@@ -358,8 +364,9 @@ def draw_bond_graph(causality_or_system: Any, ax: "Axes | None" = None, *,
         at_head = None if causality is None else causality.stroke_end(b) is h_el
         start, end, barb, stroke = _glyph_px(centre[id(t_el)], centre[id(h_el)],
                                              half[id(t_el)], half[id(h_el)], tick, at_head)
-        d = lambda p: tuple(float(v) for v in to_data(p))  # noqa: E731
-        g = BondGlyph(b, d(start), d(end), (d(barb[0]), d(barb[1])),  # type: ignore[arg-type]
+        def d(p: Point) -> Point:
+            return _pt(to_data(p))
+        g = BondGlyph(b, d(start), d(end), (d(barb[0]), d(barb[1])),
                       None if stroke is None else (d(stroke[0]), d(stroke[1])), at_head)
         glyphs.append(g)
         ax.add_line(Line2D([g.start[0], g.end[0]], [g.start[1], g.end[1]], color="black",
@@ -375,7 +382,8 @@ def draw_bond_graph(causality_or_system: Any, ax: "Axes | None" = None, *,
             ux, uy = end[0] - start[0], end[1] - start[1]
             n = math.hypot(ux, uy) or 1.0
             off = 1.6 * tick
-            ax.text(*to_data((mx + off * uy / n, my - off * ux / n)), str(b.index),
+            tx, ty = to_data((mx + off * uy / n, my - off * ux / n))
+            ax.text(tx, ty, str(b.index),
                     color="0.45", fontsize=fontsize * 0.75, ha="center", va="center",
                     zorder=2, gid=f"number:{b.index}")
     ax.bond_glyphs = tuple(glyphs)  # type: ignore[attr-defined]
@@ -391,18 +399,21 @@ def draw_bond_graph(causality_or_system: Any, ax: "Axes | None" = None, *,
 def _key(ax: "Axes", topo: Topology, causality: Causality | None, fontsize: float,
          tick: float) -> None:
     """A key under the graph, drawn with the same glyphs as the bonds."""
+    from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    fh = ax.figure.get_figheight() * ax.get_position().height  # axes height [inch]
+    fig = ax.figure
+    assert isinstance(fig, Figure)  # a SubFigure has no size of its own
+    fh = fig.get_figheight() * ax.get_position().height  # axes height [inch]
     key = ax.inset_axes((0.0, -1.0 / fh, 1.0, 0.95 / fh))
     key.set_xlim(0, 1)
     key.set_ylim(0, 1)
     key.set_axis_off()
     to_px = key.transData.transform
     to_data = key.transData.inverted().transform
-    w = 0.7 / (ax.figure.get_figwidth() * ax.get_position().width)  # a 0.7 inch sample bond
-    samples = [((0.02, 0.85), (0.02 + w, 0.85), None,
+    w = 0.7 / (fig.get_figwidth() * ax.get_position().width)  # a 0.7 inch sample bond
+    samples: list[tuple[Point, Point, bool | None, str]] = [((0.02, 0.85), (0.02 + w, 0.85), None,
                 "A --> B: positive power flows from A to B (half-arrow at B)")]
     if causality is not None:
         samples.append(((0.02, 0.55), (0.02 + w, 0.55), True,

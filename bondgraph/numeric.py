@@ -22,7 +22,7 @@ import numpy as np
 import sympy
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .odesystem import ODESystem, ParamKey
+    from .odesystem import ODESystem
 
 __all__ = ["NumericFunctions", "numeric_functions", "BoundModel", "AffineSplit", "affine_split",
            "hoisted_scalar"]
@@ -190,7 +190,7 @@ class BoundModel:
     """
 
     system: "ODESystem"
-    params: "Mapping[ParamKey, float] | None" = None
+    params: "Mapping[Any, float] | None" = None
     p: np.ndarray = field(init=False, repr=False)
     _fns: NumericFunctions = field(init=False, repr=False)
     _plist: list[float] = field(init=False, repr=False)

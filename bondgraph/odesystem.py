@@ -19,6 +19,8 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["ODESystem", "ParamKey"]
 
 ParamKey: TypeAlias = "str | Parameter | sympy.Symbol"
+# Parameter maps are typed ``Mapping[Any, float]``: a Mapping is invariant in its key, so
+# ``Mapping[ParamKey, float]`` would reject a plain ``dict[str, float]``. Keys are ParamKey.
 
 
 def _lookup(kind: str, key: Any, names: Sequence[str], symbols: Sequence[sympy.Symbol],
@@ -160,7 +162,7 @@ class ODESystem:
         return self.parameters[self.parameter_index(key)]
 
     # ------------------------------------------------------------------ numeric vectors
-    def parameter_vector(self, overrides: Mapping[ParamKey, float] | None = None) -> np.ndarray:
+    def parameter_vector(self, overrides: Mapping[Any, float] | None = None) -> np.ndarray:
         """Parameter values in the order of :attr:`parameters`, with ``overrides`` applied."""
         p = np.array([q.value for q in self.parameters], dtype=float)
         for k, v in (overrides or {}).items():
@@ -195,7 +197,7 @@ class ODESystem:
                              f"expected {self.n_states} ({', '.join(self.state_names)})")
         return arr.copy()
 
-    def with_parameters(self, overrides: Mapping[ParamKey, float]) -> "ODESystem":
+    def with_parameters(self, overrides: Mapping[Any, float]) -> "ODESystem":
         """A copy whose parameter defaults are replaced by ``overrides``."""
         vals = self.parameter_vector(overrides)
         return replace(self, parameters=tuple(p.with_value(v) for p, v in
@@ -251,7 +253,7 @@ class ODESystem:
         return linearize_symbolic(self)
 
     def linearize(self, x0: Any = None, u0: Any = None,
-                  params: Mapping[ParamKey, float] | None = None) -> "LinearSystem":
+                  params: Mapping[Any, float] | None = None) -> "LinearSystem":
         """Numeric A, B, C, D at the operating point ``(x0, u0)``.
 
         Parameters

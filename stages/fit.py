@@ -488,10 +488,10 @@ def _step_experiment(system: "ODESystem", e: Experiment, U: np.ndarray,
     if not np.all(np.isfinite(X)):
         return {k: np.full(e.t.size, np.nan) for k in e.measured}
     Y = st.model.outputs_batch(X, U.T) if system.outputs else np.zeros((0, e.t.size))
-    out = {}
-    for k in e.measured:
-        out[k] = (Y[system.output_names.index(k)] if k in system.output_names
-                  else X[system.state_names.index(k)])
+    out: dict[str, np.ndarray] = {}
+    for name in e.measured:
+        out[name] = (Y[system.output_names.index(name)] if name in system.output_names
+                     else X[system.state_names.index(name)])
     return out
 
 

@@ -416,7 +416,7 @@ def identify_friction(logs: Sequence[StageLog], drive: Drive, *, band: float = 2
         c0, b = _line(vs, Ts, f"{label} direction")
         rest = [sgn * r.terminal_torque for r in runs
                 if r.kind == "stationary" and sgn * r.voltage > 0]
-        moving0 = [sgn * drive.torque(r.voltage, 0.0) for r in runs
+        moving0 = [sgn * float(drive.torque(r.voltage, 0.0)) for r in runs
                    if r.kind == "moving" and sgn * r.terminal_velocity > 0]
         lo = max(rest) if rest else math.nan
         hi = min(moving0) if moving0 else math.nan

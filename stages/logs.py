@@ -96,10 +96,10 @@ class StageLog:
                                      f"time has {t.size}")
         if t.size < 2:
             raise LogFormatError(f"log {self.name!r}: needs at least 2 samples, got {t.size}")
-        for label, arr in (("time", t), ("voltage", v), ("counts", c_raw), ("current", cur)):
-            if arr is not None and not np.all(np.isfinite(arr)):
-                k = int(np.flatnonzero(~np.isfinite(arr))[0])
-                raise LogFormatError(f"log {self.name!r}: {label} sample {k} is {arr[k]}; "
+        for label, col in (("time", t), ("voltage", v), ("counts", c_raw), ("current", cur)):
+            if col is not None and not np.all(np.isfinite(col)):
+                k = int(np.flatnonzero(~np.isfinite(col))[0])
+                raise LogFormatError(f"log {self.name!r}: {label} sample {k} is {col[k]}; "
                                      "remove or repair the sample")
         bad = np.flatnonzero(np.diff(t) <= 0)
         if bad.size:
@@ -110,10 +110,10 @@ class StageLog:
             k = int(np.flatnonzero(c_raw != np.round(c_raw))[0])
             raise LogFormatError(f"log {self.name!r}: counts sample {k} is {c_raw[k]}, not an "
                                  "integer; log raw encoder counts")
-        for name, arr in (("t", t), ("voltage", v), ("current", cur)):
-            if arr is not None:
-                arr.setflags(write=False)
-            object.__setattr__(self, name, arr)
+        for name, col in (("t", t), ("voltage", v), ("current", cur)):
+            if col is not None:
+                col.setflags(write=False)
+            object.__setattr__(self, name, col)
         c = c_raw.astype(np.int64)
         c.setflags(write=False)
         object.__setattr__(self, "counts", c)

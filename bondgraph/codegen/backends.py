@@ -125,6 +125,10 @@ class _Base:
         return (_vec(x, s.n_states, "the state", s.name),
                 _vec(u, len(s.inputs), "the input", s.name), self._p(p))
 
+    def jacobian_values(self, x: Any, u: Any, p: Any = None) -> np.ndarray:
+        """Sparse Jacobian entries at :attr:`jac_index` (each backend defines it)."""
+        raise NotImplementedError
+
     def jacobian(self, x: Any, u: Any, p: Any = None) -> np.ndarray:
         """Dense ``df/dx`` at ``(x, u)`` [units of f / units of x]."""
         n = self.system.n_states
