@@ -136,12 +136,23 @@ class _Assigner:
             first = self.cause[b.index]
             who = (f"{_kind(want)} {want.name!r} must impose" if why is want else
                    f"{_kind(why)} {why.name!r} requires {_kind(want)} {want.name!r} to impose")
+            pair = {type(why), type(first)} if first is not None else set()
+            both = (" and ".join(sorted(f"{_kind(e)} {e.name!r}" for e in (why, first) if e))
+                    if first is not None else "")
+            if pair == {Se}:
+                what = (f": {both} are two effort sources in parallel. Remove one, or put a "
+                        "resistor between them")
+            elif pair == {Sf}:
+                what = (f": {both} are two flow sources in series. Remove one, or put a "
+                        "resistor across them")
+            else:
+                what = (". Two sources (or a source and a storage element) fight over one effort "
+                        "or flow: remove one, or put a resistor or a storage element between them")
             raise _Conflict(
                 f"{who} the effort on bond {b.index} ({b.tail.element.name} -> "
                 f"{b.head.element.name}), but {_kind(have)} {have.name!r} already imposes it"
                 + (f", as forced by {_kind(first)} {first.name!r}" if first is not None else "")
-                + ". Two sources (or a source and a storage element) fight over one effort or "
-                "flow: remove one, or put a resistor or a storage element between them"
+                + what
             )
 
     def impose(self, el: Element, end_for: dict[int, int], cause: Element) -> None:

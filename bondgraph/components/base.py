@@ -316,13 +316,22 @@ class Model:
                                           f"belongs to no component of model {self.name!r}")
         return _WrappedModel(name, self, dict(ports))
 
-    def bond_graph(self) -> BondGraph:
-        """Translate the model into a bond graph (flattening subsystems)."""
-        return _translate(self)
+    def bond_graph(self, *, simplify: bool = True) -> BondGraph:
+        """Translate the model into a bond graph (flattening subsystems).
 
-    def compile(self) -> Any:
+        With ``simplify`` (the default) the scaffolding of the translation (reference-node bonds,
+        pass-through junctions) is removed, see :mod:`bondgraph.simplify`; the equations are the
+        same either way.
+        """
+        bg = _translate(self)
+        if simplify:
+            from ..simplify import simplify as _simplify
+            bg = _simplify(bg)
+        return bg
+
+    def compile(self, *, simplify: bool = True) -> Any:
         """Translate, assign causality and derive the reduced ODE (an ``ODESystem``)."""
-        return self.bond_graph().compile()
+        return self.bond_graph(simplify=simplify).compile()
 
 
 def _flatten(model: Model, prefix: str, qual: dict[int, str], leaves: list[Component],

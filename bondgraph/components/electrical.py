@@ -93,7 +93,9 @@ class VoltageSource(Component):
 
     def build(self, ctx: BuildContext) -> None:
         v = ctx.param(self, "V", self.v, "V", "source voltage")
-        ctx.bg.connect(ctx.branch(self, self.p, self.n), Se(ctx.qual(self), v, unit="V"))
+        # branch n -> p with the source bonded *into* it: its effort is v(p) - v(n) and its
+        # flow the current it delivers out of p, so the power arrow points out of the source
+        ctx.bg.connect(Se(ctx.qual(self), v, unit="V"), ctx.branch(self, self.n, self.p))
 
 
 @dataclass(frozen=True, eq=False, repr=False)
