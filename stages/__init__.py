@@ -2,7 +2,8 @@
 
 Entry points: :func:`build_stage` (the model, :class:`StageModel`), :data:`TABLE2` /
 :data:`CALIBRATED` (parameter sets, :class:`StageParams`), :class:`PDController` and
-:func:`run_closed_loop` (closed-loop simulation), :class:`Obstruction` (wall, load, friction
+:func:`run_closed_loop` (closed-loop simulation), :func:`closed_loop_study` (sweeps and Monte
+Carlo over it), :class:`Obstruction` (wall, load, friction
 change), :class:`Encoder` (counts) and :class:`PWM` (the switched H-bridge, optional).
 
 Examples
@@ -20,10 +21,11 @@ from .obstruction import FrictionChange, Obstruction, Wall
 from .params import CALIBRATED, TABLE2, ParamInfo, StageParams, load_params
 from .pwm import PWM, PWMMode, PWMRun, run_pwm
 from .sim import ClosedLoopResult, StepMetrics, make_plant_stepper, run_closed_loop
+from .study import ClosedLoopStudy, closed_loop_study
 
 __all__ = ["StageError", "StageModelError", "StageParameterError", "StageSignalError",
            "StageSimulationError", "CALIBRATED", "TABLE2", "ParamInfo", "StageParams",
            "load_params", "Encoder", "FrictionModel", "HBridge", "StageModel", "build_stage",
            "FrictionChange", "Obstruction", "Wall", "PAPER_K", "PDController", "PDState",
            "ClosedLoopResult", "StepMetrics", "make_plant_stepper", "run_closed_loop", "PWM",
-           "PWMMode", "PWMRun", "run_pwm"]
+           "PWMMode", "PWMRun", "run_pwm", "ClosedLoopStudy", "closed_loop_study"]
