@@ -53,7 +53,8 @@ class ElementPort:
 
 
 def _collect(value: Any, qualified: str, unit: str, allow_input: bool,
-             params: list[Parameter], inputs: list[Input], owner: str) -> sympy.Expr:
+             params: list[Parameter], inputs: list[Input], owner: str,
+             **range_: Any) -> sympy.Expr:
     """Turn an element argument into an expression, registering the parameters it makes."""
     if isinstance(value, Parameter):
         params.append(value)
@@ -67,7 +68,7 @@ def _collect(value: Any, qualified: str, unit: str, allow_input: bool,
         inputs.append(value)
         return value.symbol
     if isinstance(value, (int, float)) and not isinstance(value, bool):
-        p = Parameter(qualified, float(value), unit)
+        p = Parameter(qualified, float(value), unit, **range_)
         params.append(p)
         return p.symbol
     # sympy numbers are literal constants (e.g. sympy.Integer(0) for a reference), never
@@ -362,7 +363,8 @@ def _storage_init(el: Any, role: str, value: Any, energy: str, coenergy: str) ->
             raise ParameterError(
                 f"{type(el).__name__} {el.name!r}: {role} must be > 0 (a passive storage "
                 f"element), got {v}")
-        k = _collect(value, f"{el.name}.{role}", "", False, ps, us, el.name)
+        k = _collect(value, f"{el.name}.{role}", "", False, ps, us, el.name, minimum=0.0,
+                     exclusive_minimum=True)
         object.__setattr__(el, "linear_c", k)
         object.__setattr__(el, "e_of_q", arg / k)
     else:

@@ -167,18 +167,7 @@ class ODESystem:
         p = np.array([q.value for q in self.parameters], dtype=float)
         for k, v in (overrides or {}).items():
             i = self.parameter_index(k)
-            if isinstance(v, (str, bytes)):
-                raise ParameterError(f"parameter {self.parameters[i].name!r}: value {v!r} is a "
-                                     "string, not a number; give a float")
-            try:
-                val = float(v)
-            except (TypeError, ValueError):
-                raise ParameterError(f"parameter {self.parameters[i].name!r}: value {v!r} is "
-                                     "not a number") from None
-            if not np.isfinite(val):
-                raise ParameterError(f"parameter {self.parameters[i].name!r}: value {val} is "
-                                     "not finite")
-            p[i] = val
+            p[i] = self.parameters[i].check(v)  # a number, finite, in the parameter's range
         return p
 
     def state_vector(self, x: Mapping[str, float] | Sequence[float] | np.ndarray | None = None

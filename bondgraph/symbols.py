@@ -58,10 +58,14 @@ class Parameter(_Arithmetic):
         Unit for documentation and export, e.g. ``"Ohm"``.
     description : str
         One line saying what the parameter is.
+    minimum, maximum : float, optional
+        Admissible range [unit], checked for the default and for every override.
+    exclusive_minimum : bool
+        Whether ``minimum`` itself is excluded (``> 0`` rather than ``>= 0``).
 
     Examples
     --------
-    >>> lead = Parameter("screw.lead", 0.002, "m")
+    >>> lead = Parameter("screw.lead", 0.002, "m", minimum=0.0, exclusive_minimum=True)
     >>> (lead / 2).free_symbols == {lead.symbol}
     True
     """
@@ -70,29 +74,45 @@ class Parameter(_Arithmetic):
     value: float
     unit: str = ""
     description: str = ""
+    minimum: float | None = None
+    maximum: float | None = None
+    exclusive_minimum: bool = False
     symbol: sympy.Symbol = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise ParameterError(f"parameter name must be a non-empty string, got {self.name!r}")
-        if isinstance(self.value, (str, bytes)):
-            raise ParameterError(f"parameter {self.name!r}: value {self.value!r} is a string, not "
+        object.__setattr__(self, "value", self.check(self.value))
+        object.__setattr__(self, "symbol", real_symbol(self.name))
+
+    def check(self, value: Any) -> float:
+        """``value`` as a float if it is a finite number in the admissible range, else
+        :class:`ParameterError` naming this parameter."""
+        if isinstance(value, (str, bytes)):
+            raise ParameterError(f"parameter {self.name!r}: value {value!r} is a string, not "
                                  "a number; give a float (text never becomes a value)")
         try:
-            v = float(self.value)
+            v = float(value)
         except (TypeError, ValueError):
             raise ParameterError(
-                f"parameter {self.name!r}: value {self.value!r} is not a number; "
+                f"parameter {self.name!r}: value {value!r} is not a number; "
                 "give a float (use an Input for signals that vary in time)"
             ) from None
         if not math.isfinite(v):
             raise ParameterError(f"parameter {self.name!r}: value {v} is not finite")
-        object.__setattr__(self, "value", v)
-        object.__setattr__(self, "symbol", real_symbol(self.name))
+        lo, hi = self.minimum, self.maximum
+        if lo is not None and (v < lo or (self.exclusive_minimum and v == lo)):
+            raise ParameterError(f"parameter {self.name!r}: value {v} [{self.unit}] must be "
+                                 f"{'>' if self.exclusive_minimum else '>='} {lo}")
+        if hi is not None and v > hi:
+            raise ParameterError(f"parameter {self.name!r}: value {v} [{self.unit}] must be "
+                                 f"<= {hi}")
+        return v
 
     def with_value(self, value: float) -> "Parameter":
-        """Return a copy with another default value."""
-        return Parameter(self.name, value, self.unit, self.description)
+        """Return a copy with another default value (same unit, description and range)."""
+        return Parameter(self.name, value, self.unit, self.description, self.minimum,
+                         self.maximum, self.exclusive_minimum)
 
 
 @dataclass(frozen=True, eq=False)

@@ -289,3 +289,15 @@ def test_storage_elements_need_positive_values() -> None:
         C("c", 0.0)
     with pytest.raises(ParameterError, match=r"I 'm': i must be > 0"):
         I("m", -1.0)
+
+
+def test_overrides_are_checked_against_the_parameter_range() -> None:
+    from bondgraph import simulate
+    from bondgraph.library import rc_circuit, series_rlc
+    rc = rc_circuit().compile()
+    with pytest.raises(ParameterError, match=r"parameter 'C\.C': value 0\.0 \[F\] must be > 0"):
+        simulate(rc, (0, 1e-3), inputs={"V": 1.0}, params={"C.C": 0.0})
+    with pytest.raises(ParameterError, match=r"parameter 'R\.R': value -5\.0 \[Ohm\] must be >= 0"):
+        rc.parameter_vector({"R.R": -5.0})
+    # the range travels with with_parameters, and valid overrides still work
+    assert series_rlc().compile().with_parameters({"R.R": 0.0}).parameter("R.R").value == 0.0

@@ -28,7 +28,13 @@ from ..errors import ModelError, ParameterError, PortConnectionError
 from ..graph import BondGraph
 from ..symbols import Input, Parameter, as_expr
 
-__all__ = ["Domain", "Port", "Component", "Subsystem", "Model", "BuildContext"]
+__all__ = ["Domain", "Port", "Component", "Subsystem", "Model", "BuildContext", "POSITIVE",
+           "NONNEGATIVE", "EFFICIENCY"]
+
+#: admissible ranges for :meth:`BuildContext.param`
+POSITIVE: dict[str, Any] = {"minimum": 0.0, "exclusive_minimum": True}
+NONNEGATIVE: dict[str, Any] = {"minimum": 0.0}
+EFFICIENCY: dict[str, Any] = {"minimum": 0.0, "exclusive_minimum": True, "maximum": 1.0}
 
 
 class Domain(Enum):
@@ -200,12 +206,18 @@ class BuildContext:
         return self._qual[id(comp)]
 
     def param(self, comp: Component, role: str, value: Any, unit: str = "",
-              description: str = "") -> Any:
-        """The parameter ``<component>.<role>`` for ``value`` (a number becomes a Parameter)."""
+              description: str = "", *, minimum: float | None = None,
+              maximum: float | None = None, exclusive_minimum: bool = False) -> Any:
+        """The parameter ``<component>.<role>`` for ``value`` (a number becomes a Parameter).
+
+        ``minimum``, ``maximum`` and ``exclusive_minimum`` give its admissible range, which is
+        checked again for every override at simulate time.
+        """
         if isinstance(value, (Parameter, Input)):
             return value
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return Parameter(f"{self.qual(comp)}.{role}", float(value), unit, description)
+            return Parameter(f"{self.qual(comp)}.{role}", float(value), unit, description,
+                             minimum, maximum, exclusive_minimum)
         return as_expr(value)
 
     def node(self, port: Port) -> Junction:

@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 import sympy
 
 from ..elements import C, I, R, Se, Sf, StorageState
-from .base import BuildContext, Component, Domain, check_value
+from .base import NONNEGATIVE, POSITIVE, BuildContext, Component, Domain, check_value
 
 __all__ = ["Resistor", "Capacitor", "Inductor", "VoltageSource", "CurrentSource", "Ground"]
 
@@ -30,7 +30,7 @@ class Resistor(Component):
         check_value(self, "R", self.R, "Ohm", nonnegative=True)
 
     def build(self, ctx: BuildContext) -> None:
-        r = ctx.param(self, "R", self.R, "Ohm", "resistance")
+        r = ctx.param(self, "R", self.R, "Ohm", "resistance", **NONNEGATIVE)
         ctx.bg.connect(ctx.branch(self, self.p, self.n), R(ctx.qual(self), r=r, unit="Ohm"))
 
 
@@ -51,7 +51,7 @@ class Capacitor(Component):
 
     def build(self, ctx: BuildContext) -> None:
         q = ctx.qual(self)
-        c = ctx.param(self, "C", self.C, "F", "capacitance")
+        c = ctx.param(self, "C", self.C, "F", "capacitance", **POSITIVE)
         ctx.bg.connect(ctx.branch(self, self.p, self.n),
                        C(q, c=c, state=StorageState.COENERGY, state_name=f"{q}.v",
                          start=self.v0, state_unit="V"))
@@ -74,7 +74,7 @@ class Inductor(Component):
 
     def build(self, ctx: BuildContext) -> None:
         q = ctx.qual(self)
-        ind = ctx.param(self, "L", self.L, "H", "inductance")
+        ind = ctx.param(self, "L", self.L, "H", "inductance", **POSITIVE)
         ctx.bg.connect(ctx.branch(self, self.p, self.n),
                        I(q, i=ind, state=StorageState.COENERGY, state_name=f"{q}.i",
                          start=self.i0, state_unit="A"))

@@ -10,7 +10,8 @@ import sympy
 
 from ..elements import GY, TF
 from ..symbols import Parameter
-from .base import BuildContext, Component, Domain, Model, Port, Subsystem, check_value
+from .base import (EFFICIENCY, POSITIVE, BuildContext, Component, Domain, Model, Port,
+                   Subsystem, check_value)
 from .electrical import Inductor, Resistor
 from .rotational import Inertia
 
@@ -42,7 +43,7 @@ class EMF(Component):
         check_value(self, "k", self.k, "V*s/rad", positive=True)
 
     def build(self, ctx: BuildContext) -> None:
-        k = ctx.param(self, "k", self.k, "V*s/rad", "EMF constant")
+        k = ctx.param(self, "k", self.k, "V*s/rad", "EMF constant", **POSITIVE)
         gy = GY(ctx.qual(self), ratio=k)
         ctx.bg.connect(ctx.branch(self, self.p, self.n), gy.port(0))
         ctx.bg.connect(gy.port(1), ctx.node(self.flange))
@@ -104,7 +105,7 @@ class IdealGear(Component):
         _check_eff(self, self.efficiency)
 
     def build(self, ctx: BuildContext) -> None:
-        ratio = ctx.param(self, "ratio", self.ratio, "1", "gear ratio w_a/w_b")
+        ratio = ctx.param(self, "ratio", self.ratio, "1", "gear ratio w_a/w_b", **POSITIVE)
         eta = _eff_param(ctx, self, self.efficiency)
         tf = TF(ctx.qual(self), ratio=1 / _sym(ratio), efficiency=_sym(eta) if eta != 1 else 1.0,
                 uses=_uses(ratio, eta))
@@ -134,7 +135,7 @@ class LeadScrew(Component):
         _check_eff(self, self.efficiency)
 
     def build(self, ctx: BuildContext) -> None:
-        lead = ctx.param(self, "lead", self.lead, "m", "advance per revolution")
+        lead = ctx.param(self, "lead", self.lead, "m", "advance per revolution", **POSITIVE)
         eta = _eff_param(ctx, self, self.efficiency)
         tf = TF(ctx.qual(self), ratio=_sym(lead) / (2 * sympy.pi),
                 efficiency=_sym(eta) if eta != 1 else 1.0, uses=_uses(lead, eta))
@@ -154,4 +155,5 @@ def _check_eff(comp: Component, eta: Any) -> None:
 def _eff_param(ctx: BuildContext, comp: Component, eta: Any) -> Any:
     if isinstance(eta, (int, float)) and eta == 1:
         return 1
-    return ctx.param(comp, "efficiency", eta, "1", "efficiency while driven from the input")
+    return ctx.param(comp, "efficiency", eta, "1", "efficiency while driven from the input",
+                     **EFFICIENCY)

@@ -13,7 +13,7 @@ from typing import Any, ClassVar
 import sympy
 
 from ..elements import C, I, R, Se, Sf, StorageState
-from .base import BuildContext, Component, Domain, check_value
+from .base import NONNEGATIVE, POSITIVE, BuildContext, Component, Domain, check_value
 
 __all__ = ["MechInertial", "MechSpring", "MechDamper", "MechSource", "MechSpeedSource", "MechFixed"]
 
@@ -47,7 +47,7 @@ class MechInertial(_Units):
     def build(self, ctx: BuildContext) -> None:
         q = ctx.qual(self)  # type: ignore[arg-type]
         k = ctx.param(self, self.ROLE, getattr(self, self.ROLE), self.MASS_UNIT,  # type: ignore[arg-type]
-                      "inertia")
+                      "inertia", **POSITIVE)
         ctx.bg.connect(ctx.node(self.flange),  # type: ignore[attr-defined]
                        I(q, i=k, state=StorageState.COENERGY, state_name=f"{q}.{self.VEL}",
                          start=float(getattr(self, self.START)),
@@ -70,7 +70,7 @@ class MechSpring(Component, _Units):
 
     def build(self, ctx: BuildContext) -> None:
         q = ctx.qual(self)
-        c = ctx.param(self, "c", self.c, self.STIFF_UNIT, "stiffness")
+        c = ctx.param(self, "c", self.c, self.STIFF_UNIT, "stiffness", **POSITIVE)
         j = ctx.branch(self, self.flange_b, self.flange_a)
         ctx.bg.connect(j, C(q, c=1 / c.symbol if hasattr(c, "symbol") else 1 / c,
                             uses=(c,) if hasattr(c, "symbol") else (),
@@ -92,7 +92,7 @@ class MechDamper(Component, _Units):
         check_value(self, "d", self.d, self.DAMP_UNIT, nonnegative=True)
 
     def build(self, ctx: BuildContext) -> None:
-        d = ctx.param(self, "d", self.d, self.DAMP_UNIT, "damping")
+        d = ctx.param(self, "d", self.d, self.DAMP_UNIT, "damping", **NONNEGATIVE)
         ctx.bg.connect(ctx.branch(self, self.flange_b, self.flange_a), R(ctx.qual(self), r=d))
 
 
