@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .errors import InputError, SimulationError
+from .errors import BondGraphError, InputError, SimulationError
 from .numeric import BoundModel
 from .signals import Signal, as_signal
 
@@ -185,6 +185,8 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
             kw["jac"] = jac
         try:
             sol = solve_ivp(fun, (a, b), xs, **kw)
+        except BondGraphError:
+            raise  # already ours and specific (e.g. an input function's InputError)
         except (ValueError, ZeroDivisionError, OverflowError, ArithmeticError) as exc:
             raise SimulationError(f"system {system.name!r}: the solver failed at t in [{a}, {b}]:"
                                   f" {type(exc).__name__}: {exc}") from None

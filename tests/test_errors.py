@@ -301,3 +301,11 @@ def test_overrides_are_checked_against_the_parameter_range() -> None:
         rc.parameter_vector({"R.R": -5.0})
     # the range travels with with_parameters, and valid overrides still work
     assert series_rlc().compile().with_parameters({"R.R": 0.0}).parameter("R.R").value == 0.0
+
+
+def test_an_input_function_returning_nonsense_gives_an_input_error() -> None:
+    from bondgraph import InputError, simulate
+    from bondgraph.library import rc_circuit
+    rc = rc_circuit().compile()
+    with pytest.raises(InputError, match=r"input 'V': the function returned 'high'"):
+        simulate(rc, (0, 1e-3), inputs={"V": lambda t: "high"})
