@@ -14,20 +14,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, Callable, Mapping, Sequence, TypeAlias
+from typing import Any, Mapping, Sequence
 
 import sympy
 
+from .element_base import Element, ElementPort, Law, Value, _collect, _law_expr, _law_params
 from .errors import ModelError, ParameterError
-from .symbols import Input, Parameter, as_expr
+from .symbols import Input, Parameter
+from .twoports import GY, MGY, MTF, TF
 
 __all__ = [
     "Element", "ElementPort", "Se", "Sf", "R", "C", "I", "TF", "GY", "MTF", "MGY",
     "De", "Df", "ZeroJunction", "OneJunction", "Junction", "StorageState",
 ]
-
-Value: TypeAlias = "float | int | Parameter | Input | sympy.Expr"
-Law: TypeAlias = Callable[..., Any]
 
 
 class StorageState(Enum):
@@ -39,104 +38,6 @@ class StorageState(Enum):
 
     ENERGY = "energy"
     COENERGY = "coenergy"
-
-
-@dataclass(frozen=True)
-class ElementPort:
-    """Port ``index`` (0 or 1) of a two-port element, or the single port of any other element."""
-
-    element: "Element"
-    index: int = 0
-
-    def __repr__(self) -> str:
-        return f"{self.element.name}[{self.index}]"
-
-
-def _collect(value: Any, qualified: str, unit: str, allow_input: bool,
-             params: list[Parameter], inputs: list[Input], owner: str,
-             **range_: Any) -> sympy.Expr:
-    """Turn an element argument into an expression, registering the parameters it makes."""
-    if isinstance(value, Parameter):
-        params.append(value)
-        return value.symbol
-    if isinstance(value, Input):
-        if not allow_input:
-            raise ModelError(
-                f"element {owner!r}: {qualified.split('.')[-1]!r} cannot be an Input; use a "
-                "modulated element (MTF, MGY) or a modulated source for signals"
-            )
-        inputs.append(value)
-        return value.symbol
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        p = Parameter(qualified, float(value), unit, **range_)
-        params.append(p)
-        return p.symbol
-    # sympy numbers are literal constants (e.g. sympy.Integer(0) for a reference), never
-    # parameters; expressions must use parameters declared with ``uses=``.
-    try:
-        return as_expr(value)
-    except ModelError as exc:
-        raise ModelError(f"element {owner!r}, {qualified.split('.')[-1]}: {exc}") from None
-
-
-class Element:
-    """Base of all bond-graph elements. Subclasses are frozen dataclasses compared by identity."""
-
-    name: str
-    n_ports: int = 1  # 1, 2, or -1 for junctions (any number)
-    parameters: tuple[Parameter, ...]
-    inputs: tuple[Input, ...]
-
-    def port(self, index: int = 0) -> ElementPort:
-        """Return port ``index`` of this element (0 for one-ports)."""
-        if self.n_ports != -1 and not 0 <= index < self.n_ports:
-            raise ModelError(f"element {self.name!r} has no port {index}")
-        return ElementPort(self, index)
-
-    def _finish(self, params: Sequence[Parameter], inputs: Sequence[Input]) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise ModelError(f"{type(self).__name__}: name must be a non-empty string")
-        for q in params:
-            if not isinstance(q, (Parameter, Input)):
-                raise ModelError(f"element {self.name!r}: uses= takes Parameter and Input "
-                                 f"objects, got {q!r}")
-        ins = [q for q in params if isinstance(q, Input)] + list(inputs)
-        object.__setattr__(self, "parameters",
-                           tuple(dict.fromkeys(q for q in params if isinstance(q, Parameter))))
-        object.__setattr__(self, "inputs", tuple(dict.fromkeys(ins)))
-
-    def expressions(self) -> tuple[sympy.Expr, ...]:
-        """All expressions of this element (to check their free symbols)."""
-        return ()
-
-    def __repr__(self) -> str:
-        return f"{type(self).__name__}({self.name!r})"
-
-
-def _law_expr(owner: str, law: Law, arg: sympy.Symbol, pmap: Mapping[str, Parameter],
-              what: str) -> sympy.Expr:
-    try:
-        out = law(arg, **{k: p.symbol for k, p in pmap.items()})
-    except Exception as exc:  # the user's callable failed on a symbolic argument
-        raise ModelError(
-            f"element {owner!r}: the {what} law raised {type(exc).__name__}: {exc}. Laws receive "
-            "sympy symbols and must use sympy functions (sympy.tanh, not math.tanh)"
-        ) from None
-    return as_expr(out)
-
-
-def _law_params(owner: str, params: Mapping[str, Value] | None, plist: list[Parameter],
-                inputs: list[Input]) -> dict[str, Parameter]:
-    pmap: dict[str, Parameter] = {}
-    for key, val in (params or {}).items():
-        if not isinstance(key, str) or not key.isidentifier():
-            raise ModelError(f"element {owner!r}: law parameter name {key!r} is not an identifier")
-        if isinstance(val, Parameter):
-            pmap[key] = val
-        else:
-            pmap[key] = Parameter(f"{owner}.{key}", float(as_expr(val)))
-        plist.append(pmap[key])
-    return pmap
 
 
 # --------------------------------------------------------------------------------------- sources
@@ -381,111 +282,6 @@ def _storage_init(el: Any, role: str, value: Any, energy: str, coenergy: str) ->
         object.__setattr__(el, "state_name", f"{el.name}.{suffix}")
     object.__setattr__(el, "start", float(el.start))
     el._finish(ps, us)
-
-
-# --------------------------------------------------------------------------------------- 2-ports
-@dataclass(frozen=True, eq=False, repr=False)
-class TF(Element):
-    """Transformer: ``f2 = n * f1`` and ``e1 = n * e2 / efficiency``.
-
-    Power enters at port 1 and leaves at port 2. With ``efficiency`` below 1 the element
-    dissipates ``(1/efficiency - 1) * e2 * f2`` while driven from port 1 (a lead screw, a gear
-    with losses). A constant efficiency below 1 is only energy consistent while power flows from
-    port 1 to port 2: back-driven, it would create energy. For a machine that can be back-driven,
-    give ``efficiency_law`` (the efficiency as a function of the power direction) instead.
-
-    Parameters
-    ----------
-    name : str
-        Element name.
-    ratio : float, Parameter or expression
-        Modulus ``n`` [flow2/flow1].
-    efficiency : float, Parameter or expression
-        Efficiency [-], default 1 (ideal, power conserving).
-    uses : sequence of Parameter
-        Parameters appearing in expression arguments (e.g. ``lead / (2*pi)``).
-    efficiency_law : callable, optional
-        ``efficiency_law(power, **params) -> eta``: the efficiency as a function of the power
-        [W] leaving port 2 (positive: driven from port 1; negative: back-driven), e.g. a
-        regularised switch between a driving and a back-driving efficiency; replaces
-        ``efficiency``. When port 2 also carries the force of dependent storage (a mass rigidly
-        coupled through the transformer), the direction is judged without that inertial force
-        (quasi-static), which keeps the reduction exact and explicit.
-    params : mapping, optional
-        Parameters of ``efficiency_law``, passed by keyword as sympy symbols.
-    """
-
-    name: str
-    ratio: Value = 1.0
-    efficiency: Value = 1.0
-    uses: Sequence[Parameter | Input] = ()
-    efficiency_law: Law | None = None
-    params: Mapping[str, Value] | None = None
-    n: sympy.Expr = field(init=False, repr=False)
-    eta: sympy.Expr = field(init=False, repr=False)
-    arg: sympy.Symbol | None = field(init=False, repr=False, default=None)
-    parameters: tuple[Parameter, ...] = field(init=False, repr=False)
-    inputs: tuple[Input, ...] = field(init=False, repr=False)
-    n_ports = 2
-    modulated = False
-
-    def __post_init__(self) -> None:
-        ps: list[Any] = list(self.uses)
-        us: list[Input] = []
-        n = _collect(self.ratio, f"{self.name}.n", "", self.modulated, ps, us, self.name)
-        if self.efficiency_law is not None:
-            arg = sympy.Dummy("power", real=True)
-            object.__setattr__(self, "arg", arg)
-            pmap = _law_params(self.name, self.params, ps, us)
-            eta: sympy.Expr = _law_expr(self.name, self.efficiency_law, arg, pmap, "efficiency")
-        elif isinstance(self.efficiency, (int, float)) and self.efficiency == 1:
-            eta = sympy.Integer(1)
-        else:
-            eta = _collect(self.efficiency, f"{self.name}.eta", "", True, ps, us, self.name)
-        object.__setattr__(self, "n", n)
-        object.__setattr__(self, "eta", eta)
-        self._finish(ps, us)
-
-    def expressions(self) -> tuple[sympy.Expr, ...]:
-        return (self.n, self.eta)
-
-
-@dataclass(frozen=True, eq=False, repr=False)
-class GY(Element):
-    """Gyrator: ``e1 = r * f2`` and ``e2 = r * f1`` (a DC motor's EMF, a hydraulic piston)."""
-
-    name: str
-    ratio: Value = 1.0
-    uses: Sequence[Parameter | Input] = ()
-    r: sympy.Expr = field(init=False, repr=False)
-    parameters: tuple[Parameter, ...] = field(init=False, repr=False)
-    inputs: tuple[Input, ...] = field(init=False, repr=False)
-    n_ports = 2
-    modulated = False
-
-    def __post_init__(self) -> None:
-        ps: list[Any] = list(self.uses)
-        us: list[Input] = []
-        r = _collect(self.ratio, f"{self.name}.r", "", self.modulated, ps, us, self.name)
-        object.__setattr__(self, "r", r)
-        self._finish(ps, us)
-
-    def expressions(self) -> tuple[sympy.Expr, ...]:
-        return (self.r,)
-
-
-@dataclass(frozen=True, eq=False, repr=False)
-class MTF(TF):
-    """Modulated transformer: the ratio may depend on inputs (``ratio=2 * theta_cmd``)."""
-
-    modulated = True
-
-
-@dataclass(frozen=True, eq=False, repr=False)
-class MGY(GY):
-    """Modulated gyrator: the ratio may depend on inputs (a field-controlled motor)."""
-
-    modulated = True
 
 
 # --------------------------------------------------------------------------------------- detectors
