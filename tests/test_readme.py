@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import pathlib
 import re
 import subprocess
@@ -28,3 +29,18 @@ def test_quick_start_is_exactly_two_commands() -> None:
     text = (ROOT / "README.md").read_text()
     block = text.split("## Quick start", 1)[1].split("```", 2)[1]
     assert [ln.strip() for ln in block.strip().splitlines()] == ["make demo", "make test"]
+
+
+def test_readme_beyond_simulation_block_runs(tmp_path: pathlib.Path) -> None:
+    text = (ROOT / "README.md").read_text()
+    block = text.split("## Beyond simulation", 1)[1]
+    code = re.search(r"```python\n(.*?)```", block, re.S)
+    assert code is not None
+    out = subprocess.run([sys.executable, "-c", code.group(1)], capture_output=True, text=True,
+                         timeout=300, cwd=tmp_path, env={**os.environ, "MPLBACKEND": "Agg"})
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "out" / "stage.fmu").is_file()
+    assert (tmp_path / "out" / "stage_c").is_dir()
+    travel = [float(v) for v in out.stdout.strip().splitlines()[-1].strip("[]").split()]
+    # the motor runs near its no-load speed, so the carriage travel scales with the lead
+    assert abs(travel[1] / travel[0] - 2.0) < 0.1 and abs(travel[2] / travel[1] - 2.0) < 0.1
