@@ -43,7 +43,7 @@ from ..stepper import Method, Stepper
 from .cemit import CodegenError, emit_c
 from .calls import CRhs, CTicker
 from .cffi_build import DEFAULT_FLAGS, CompilerUnavailableError
-from .cmodule import _c_source, c_module
+from .cmodule import c_module
 from .csteps import METHOD_CODES, STATUS as _STATUS
 from .hoist import hoist
 
@@ -115,6 +115,16 @@ class _Base:
         """``(row, col)`` of each value of :meth:`jacobian_values` (sorted)."""
         return tuple(sorted(self.system.jacobian_entries("x")))
 
+    def _batch(self, X: Any, U: Any, P: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Checked ``(N, n)`` state, input and parameter batches (U and P may have one row)."""
+        s = self.system
+        Xa = _rows(X, s.n_states, None, "the state batch", s.name)
+        N = Xa.shape[0]
+        Ua = _rows(U, len(s.inputs), N, "the input batch", s.name)
+        Pa = _rows(self._p(None) if P is None else P, len(s.parameters), N,
+                   "the parameter batch", s.name)
+        return Xa, Ua, Pa, N
+
     def _p(self, p: Any) -> np.ndarray:
         if p is None or isinstance(p, Mapping):
             return self.system.parameter_vector(p)
@@ -183,12 +193,7 @@ class NumpyBackend(_Base):
 
     def rhs_batch(self, X: Any, U: Any, P: Any = None) -> np.ndarray:
         """``dx/dt`` of N samples: ``X`` is ``(N, n_states)``; returns ``(N, n_states)``."""
-        s = self.system
-        Xa = _rows(X, s.n_states, None, "the state batch", s.name)
-        N = Xa.shape[0]
-        Ua = _rows(U, len(s.inputs), N, "the input batch", s.name)
-        Pa = _rows(self._p(None) if P is None else P, len(s.parameters), N,
-                   "the parameter batch", s.name)
+        Xa, Ua, Pa, N = self._batch(X, U, P)
         return self._rhs_T(Xa.T, Ua.T, Pa.T, N).T
 
     def _hoisted(self) -> tuple[Any, Any]:
@@ -238,12 +243,7 @@ class NumpyBackend(_Base):
     def step_batch(self, X: Any, U: Any, P: Any = None, *, dt: float, substeps: int = 1,
                    nsteps: int = 1, method: Method = Method.RK4) -> np.ndarray:
         """``nsteps`` fixed steps of N samples at once; returns the new ``(N, n_states)``."""
-        s = self.system
-        Xa = _rows(X, s.n_states, None, "the state batch", s.name)
-        N = Xa.shape[0]
-        Ua = _rows(U, len(s.inputs), N, "the input batch", s.name)
-        Pa = _rows(self._p(None) if P is None else P, len(s.parameters), N,
-                   "the parameter batch", s.name)
+        Xa, Ua, Pa, N = self._batch(X, U, P)
         self._prepare(Xa[0], Ua[0], dt, 1, substeps, method)
         if method not in (Method.RK4, Method.EULER):
             out = np.empty_like(Xa)
@@ -259,7 +259,7 @@ class NumpyBackend(_Base):
         QT = [np.asarray(v, dtype=float) for v in pre(PT)]   # parameter-only terms, once
 
         def f(XT: np.ndarray, UT: np.ndarray, PT: np.ndarray, N: int) -> np.ndarray:
-            out = np.empty((s.n_states, N))
+            out = np.empty((self.system.n_states, N))
             for i, v in enumerate(rhs_q(XT, UT, PT, QT)):
                 out[i] = v
             return out
@@ -322,12 +322,7 @@ class CBackend(_Base):
 
     def rhs_batch(self, X: Any, U: Any, P: Any = None) -> np.ndarray:
         """``dx/dt`` of N samples: ``X`` is ``(N, n_states)``; returns ``(N, n_states)``."""
-        s = self.system
-        Xa = _rows(X, s.n_states, None, "the state batch", s.name)
-        N = Xa.shape[0]
-        Ua = _rows(U, len(s.inputs), N, "the input batch", s.name)
-        Pa = _rows(self._p(None) if P is None else P, len(s.parameters), N,
-                   "the parameter batch", s.name)
+        Xa, Ua, Pa, N = self._batch(X, U, P)
         out = np.empty_like(Xa)
         self.module.lib.bg_rhs_batch(N, self._ptr(Xa), self._ptr(_nz(Ua)),
                                      Ua.shape[1] if Ua.shape[0] > 1 else 0, self._ptr(_nz(Pa)),
@@ -354,19 +349,15 @@ class CBackend(_Base):
     def step_batch(self, X: Any, U: Any, P: Any = None, *, dt: float, substeps: int = 1,
                    nsteps: int = 1, method: Method = Method.RK4) -> np.ndarray:
         """``nsteps`` fixed steps of N samples; returns the new ``(N, n_states)``."""
-        s = self.system
-        Xa = _rows(X, s.n_states, None, "the state batch", s.name).copy()
-        N = Xa.shape[0]
-        Ua = _rows(U, len(s.inputs), N, "the input batch", s.name)
-        Pa = _rows(self._p(None) if P is None else P, len(s.parameters), N,
-                   "the parameter batch", s.name)
+        Xa, Ua, Pa, N = self._batch(X, U, P)
+        Xa = Xa.copy()
         self._prepare(Xa[0], Ua[0], dt, 1, substeps, method)
         st = self.module.lib.bg_step_batch(
             METHOD_CODES[method], N, self._ptr(Xa), self._ptr(_nz(Ua)),
             Ua.shape[1] if Ua.shape[0] > 1 else 0, self._ptr(_nz(Pa)),
             Pa.shape[1] if Pa.shape[0] > 1 else 0, float(dt), int(substeps), int(nsteps))
         if st:
-            raise SimulationError(f"system {s.name!r}: {_STATUS.get(st, 'out of memory')}")
+            raise SimulationError(f"system {self.system.name!r}: {_STATUS.get(st, 'out of memory')}")
         return Xa
 
     def ticker(self, dt: float, *, substeps: int = 1, method: Method = Method.RK4,

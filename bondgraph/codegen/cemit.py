@@ -192,11 +192,11 @@ class CFunctions:
                                f"{c_identifier(prefix)!r}")
         qual = "static inline " if static else ""
         out = []
-        for kind, body, res in (("rhs", self.rhs_body, "dx"), ("outputs", self.outputs_body, "y"),
+        for kind, code, res in (("rhs", self.rhs_body, "dx"), ("outputs", self.outputs_body, "y"),
                                 ("jac", self.jac_body, "jac")):
             sig = SIGNATURES[kind].format(prefix=prefix)
             out.append(f"{qual}{sig}\n{{\n    (void)x; (void)u; (void)p; (void){res};\n"
-                       + "".join(f"    {ln}\n" for ln in body.splitlines()) + "}\n")
+                       + "".join(f"    {ln}\n" for ln in code.splitlines()) + "}\n")
         nq = max(self.n_derived, 1)
         out.append(f"{qual}void {prefix}_pre(const double *p, double *q)\n{{\n"
                    "    (void)p; (void)q;\n"

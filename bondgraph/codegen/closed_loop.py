@@ -33,7 +33,8 @@ import numpy as np
 
 from ..errors import ModelError, SimulationError
 from ..stepper import Method
-from .backends import _STATUS, _c_source, _nz, _rows, _vec
+from .backends import _STATUS, _nz, _rows, _vec
+from .cmodule import _c_source
 from .cffi_build import DEFAULT_FLAGS, CompiledModule, compile_module
 from .cemit import CodegenError
 from .csteps import METHOD_CODES
