@@ -201,11 +201,11 @@ class CFunctions:
         out.append(f"{qual}void {prefix}_pre(const double *p, double *q)\n{{\n"
                    "    (void)p; (void)q;\n"
                    + "".join(f"    {ln}\n" for ln in self.pre_body.splitlines()) + "}\n")
-        for kind, body, res in (("rhs", self.rhs_q_body, "dx"), ("jac", self.jac_q_body, "jac")):
+        for kind, code, res in (("rhs", self.rhs_q_body, "dx"), ("jac", self.jac_q_body, "jac")):
             out.append(f"{qual}void {prefix}_{kind}_q(const double *x, const double *u, "
                        f"const double *p, const double q[{nq}], double *{res})\n{{\n"
                        f"    (void)x; (void)u; (void)p; (void)q; (void){res};\n"
-                       + "".join(f"    {ln}\n" for ln in body.splitlines()) + "}\n")
+                       + "".join(f"    {ln}\n" for ln in code.splitlines()) + "}\n")
         return "\n".join(out)
 
 
