@@ -12,7 +12,7 @@ Examples
 >>> res = run_closed_loop(build_stage(CALIBRATED), 1e-3, 0.5, PDController(kp=1e5))  # doctest: +SKIP
 """
 
-from .control import PAPER_K, PDController, PDState
+from .control import PAPER_K, Controller, Measurement, PDController, PDState
 from .encoder import Encoder
 from .errors import (StageError, StageModelError, StageParameterError, StageSignalError,
                      StageSimulationError)
@@ -26,6 +26,7 @@ from .study import ClosedLoopStudy, closed_loop_study
 __all__ = ["StageError", "StageModelError", "StageParameterError", "StageSignalError",
            "StageSimulationError", "CALIBRATED", "TABLE2", "ParamInfo", "StageParams",
            "load_params", "Encoder", "FrictionModel", "HBridge", "StageModel", "build_stage",
-           "FrictionChange", "Obstruction", "Wall", "PAPER_K", "PDController", "PDState",
+           "FrictionChange", "Obstruction", "Wall", "PAPER_K", "Controller", "Measurement",
+           "PDController", "PDState",
            "ClosedLoopResult", "StepMetrics", "make_plant_stepper", "run_closed_loop", "PWM",
            "PWMMode", "PWMRun", "run_pwm", "ClosedLoopStudy", "closed_loop_study"]

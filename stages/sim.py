@@ -38,7 +38,7 @@ from bondgraph.numeric import BoundModel
 from bondgraph.stepper import Method, Stepper
 from bondgraph.stickslip import StickSlipStepper
 
-from .control import PDController
+from .control import Measurement, PDController
 from .encoder import _EDGE_EPS
 from .errors import StageSignalError, StageSimulationError
 from .model import FrictionModel, StageModel, _compile
@@ -319,7 +319,8 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
             segments.append((k, p))
             step = factory(model, dt, substeps, p).step_list
         c = math.floor(x[ix] * cpm + eps)     # Encoder.counts, inlined (same arithmetic)
-        v_cmd, state = ctl(state, ref[k], c / cpm)
+        tk = tl[k]
+        v_cmd, state = ctl(state, tk, Measurement(tk, c, c / cpm), ref[k])
         cnt[k], volt[k] = c, v_cmd
         if k == n:
             break

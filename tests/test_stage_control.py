@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from bondgraph.codegen import Backend, CodegenWarning, compiler_available
+from stages.control import Measurement
 from stages import (CALIBRATED, PAPER_K, FrictionChange, FrictionModel, Obstruction,
                     PDController, StageParameterError, StageSignalError, Wall, build_stage,
                     make_plant_stepper, run_closed_loop)
@@ -20,13 +21,17 @@ def smooth():
 def test_pd_controller_by_hand():
     c = PDController(kp=1e5, kd=10.0, dt=1e-3, v_max=24.0, delay_samples=1)
     s = c.init()
-    u0, s = c.step(s, 1e-4, 0.0)          # computes 10 V (no derivative on the first sample)
+
+    def m(x):
+        return Measurement(0.0, 0, x)
+
+    u0, s = c.step(s, 0.0, m(0.0), 1e-4)          # computes 10 V (no derivative on the first sample)
     assert u0 == 0.0                       # ... applied one sample later
-    u1, s = c.step(s, 1e-4, 0.5e-4)       # e = 5e-5: 5 V + 10 * (5e-5 - 1e-4) / 1e-3 = 4.5 V
+    u1, s = c.step(s, 1e-3, m(0.5e-4), 1e-4)       # e = 5e-5: 5 V + 10 * (5e-5 - 1e-4) / 1e-3 = 4.5 V
     assert u1 == pytest.approx(10.0)
-    u2, s = c.step(s, 0.0, -1.0)
+    u2, s = c.step(s, 2e-3, m(-1.0), 0.0)
     assert u2 == pytest.approx(4.5)
-    u3, _ = c.step(s, 0.0, 0.0)
+    u3, _ = c.step(s, 3e-3, m(0.0), 0.0)
     assert u3 == 24.0                      # saturated
     with pytest.raises(StageSignalError, match="kp must be"):
         PDController(kp=-1.0)

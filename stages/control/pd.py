@@ -13,16 +13,21 @@ The state is explicit (:class:`PDState`), so the controller itself is an immutab
 
     ctl = PDController(kp=1e5)
     s = ctl.init()
-    u, s = ctl.step(s, reference=1e-3, position=0.0)
+    u, s = ctl.step(s, t, Measurement(t, counts, position), reference)
+
+Velocity estimate: the backward difference of the error over one sample, ``(e_k - e_{k-1}) /
+dt`` (no filter: at 1 kHz one encoder count is 47.6 nm, i.e. 0.048 mm/s of velocity resolution).
 
 Examples
 --------
+>>> from stages.control import Measurement
 >>> ctl = PDController(kp=1e5)
 >>> s = ctl.init()
->>> u, s = ctl.step(s, 1e-3, 0.0)      # computed now, applied at the next tick
+>>> m = Measurement(t=0.0, counts=0, position=0.0)
+>>> u, s = ctl.step(s, 0.0, m, 1e-3)      # computed now, applied at the next tick
 >>> u
 0.0
->>> u, s = ctl.step(s, 1e-3, 0.0)
+>>> u, s = ctl.step(s, 1e-3, m, 1e-3)
 >>> u
 24.0
 """
@@ -32,7 +37,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .errors import StageSignalError
+from ..errors import StageSignalError
+from .base import Measurement
 
 __all__ = ["PDController", "PDState", "PAPER_K"]
 
@@ -98,20 +104,23 @@ class PDController:
         u = min(max(u, -self.v_max), self.v_max)
         return u, PDState(e, state.pending)
 
-    def step(self, state: PDState, reference: float, position: float) -> tuple[float, PDState]:
+    def step(self, state: PDState, t: float, measurement: Measurement, reference: float
+             ) -> tuple[float, PDState]:
         """One control tick: returns the voltage to apply now [V] and the new state.
 
         Parameters
         ----------
         state : PDState
             From :meth:`init` or the previous call.
+        t : float
+            Time of the tick [s] (unused by the PD law).
+        measurement : Measurement
+            The encoder reading; its ``position`` [m] is fed back.
         reference : float
             Reference position [m].
-        position : float
-            Measured position [m] (from the encoder counts).
         """
         # compute() inlined: one PDState per tick (this runs 1000 times per simulated second)
-        e = reference - position
+        e = reference - measurement.position
         prev = state.previous_error
         u = self.kp * e + self.kd * (0.0 if prev is None else (e - prev) / self.dt)
         u = min(max(u, -self.v_max), self.v_max)
