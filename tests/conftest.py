@@ -9,7 +9,9 @@ from typing import Callable
 import numpy as np
 import pytest
 
-MSL_DIR = Path(__file__).resolve().parents[2] / "shared" / "msl-reference"
+#: Copied verbatim into the repository (source, commit and licence in its README.md), so every
+#: clone runs the reference tests.
+MSL_DIR = Path(__file__).resolve().parent / "data" / "msl-reference"
 
 
 def load_msl(case: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -36,7 +38,5 @@ def load_msl(case: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
 
 @pytest.fixture(scope="session")
 def msl_reference() -> Callable[[str], tuple[np.ndarray, dict[str, np.ndarray]]]:
-    """``msl_reference(case) -> (t, {signal: values})``; skips if the data are missing."""
-    if not MSL_DIR.is_dir():
-        pytest.skip(f"MSL reference data not found at {MSL_DIR}")
+    """``msl_reference(case) -> (t, {signal: values})`` (the data ship in ``tests/data``)."""
     return load_msl

@@ -13,10 +13,11 @@ import pytest
 import sympy
 
 from bondgraph import Input, Method, Stepper, simulate
+from bondgraph.errors import ModelError, SimulationError
 from bondgraph.codegen import CodegenError, emit_c
 from bondgraph.codegen.backends import Backend, CBackend, NumpyBackend, make_backend
 from bondgraph.codegen.cffi_build import compiler_available
-from bondgraph.components import Model
+from bondgraph.components import Model, VelocitySensor
 from bondgraph.components import translational as tr
 from bondgraph.library import motor_gear_screw_carriage, series_rlc
 
@@ -49,7 +50,8 @@ def chain_model(n: int = 20):  # type: ignore[no-untyped-def]
         m.connect(k.flange_b, d.flange_b, mass.flange)
         prev = mass.flange
     f = m.add(tr.ForceSource("push", f=Input("F")))
-    m.connect(prev, f.flange)
+    speed = m.add(VelocitySensor("v_end"))        # one output, so the output paths compare values
+    m.connect(prev, f.flange, speed.flange)
     return m.compile()
 
 
@@ -73,7 +75,8 @@ def _close(a, b, rtol=1e-12):  # type: ignore[no-untyped-def]
     a, b = np.asarray(a), np.asarray(b)
     scale = max(float(np.max(np.abs(b))) if b.size else 0.0, 1e-300)
     assert a.shape == b.shape
-    assert float(np.max(np.abs(a - b))) <= rtol * scale if a.size else True
+    assert a.size > 0, "nothing to compare: both arrays are empty"
+    assert float(np.max(np.abs(a - b))) <= rtol * scale
 
 
 def _points(s, rng, N):  # type: ignore[no-untyped-def]
@@ -121,7 +124,10 @@ def test_pointwise_functions_agree(pair) -> None:  # type: ignore[no-untyped-def
     X, U, P = _points(s, rng, 20)
     for x, u, p in zip(X, U, P):
         _close(cb.rhs(x, u, p), nb.rhs(x, u, p))
-        _close(cb.outputs(x, u, p), nb.outputs(x, u, p))
+        if s.output_names:                   # the RLC has none; stage and chain have outputs
+            _close(cb.outputs(x, u, p), nb.outputs(x, u, p))
+        else:
+            assert np.asarray(cb.outputs(x, u, p)).size == 0
         _close(cb.jacobian(x, u, p), nb.jacobian(x, u, p))
 
 
@@ -149,7 +155,8 @@ def test_fixed_step_loops_agree_with_the_stepper(pair, method) -> None:  # type:
     a = cb.simulate_fixed(x0, U, 1e-4, substeps=2, method=method)
     b = nb.simulate_fixed(x0, U, 1e-4, substeps=2, method=method)
     _close(a.x, b.x)
-    _close(a.y, b.y)
+    if s.output_names:
+        _close(a.y, b.y)
     st = Stepper(s, 1e-4, method, 2)
     x = x0
     for k in range(5):
@@ -229,9 +236,9 @@ def test_implicit_euler_is_stable_on_a_stiff_chain(cache) -> None:  # type: igno
 
 def test_bad_shapes_are_reported() -> None:
     nb = make_backend(stage_model(), Backend.NUMPY)
-    with pytest.raises(Exception, match="the state has 2 entries, expected 3"):
+    with pytest.raises(SimulationError, match="the state has 2 entries, expected 3"):
         nb.rhs([0.0, 0.0], [1.0, 0.0])
-    with pytest.raises(Exception, match="substeps must be a positive integer"):
+    with pytest.raises(SimulationError, match="substeps must be a positive integer"):
         nb.simulate_fixed(np.zeros(3), [1.0, 0.0], 1e-3, nsteps=2, substeps=0)
 
 
@@ -261,7 +268,7 @@ def test_ticker_tick_returns_the_measured_state_or_output(cache) -> None:  # typ
         _close(got, col[1:])
         assert tk.status == 0
     assert cb.ticker(1e-3).tick(24.0, 0.0) == 0.0
-    with pytest.raises(Exception, match="measure 'nope' is neither a state nor an output"):
+    with pytest.raises(ModelError, match="measure 'nope' is neither a state nor an output"):
         cb.ticker(1e-3, measure="nope")
 
 

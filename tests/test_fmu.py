@@ -211,6 +211,7 @@ def test_modes_parameters_and_fmu_state(stage_fmu):
     fmu.freeInstance()
     bad = FMU2Slave(guid="{00000000-0000-0000-0000-000000000000}", unzipDirectory=unzip,
                     modelIdentifier="stage", instanceName="bad")
+    # fmpy itself raises a bare Exception here (fmpy.fmi2._FMU2.instantiate): the message is the check
     with pytest.raises(Exception, match="Failed to instantiate"):
         bad.instantiate()
     shutil.rmtree(unzip, ignore_errors=True)

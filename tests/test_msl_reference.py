@@ -1,5 +1,6 @@
 """Three Modelica Standard Library examples rebuilt with our components, against the MSL
-regression results (Dymola/DASSL, /work/shared/msl-reference/).
+regression results (Dymola/DASSL), shipped in ``tests/data/msl-reference/`` (BSD-3-Clause, source
+and commit in its README.md).
 
 Comparison measure: ``max |ours - reference| / range(reference)`` per signal, at the reference's
 own output instants (repeated event rows dropped by the loader in conftest.py).

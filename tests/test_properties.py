@@ -27,7 +27,7 @@ from typing import Any, Protocol, Sequence
 import numpy as np
 import pytest
 import sympy
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
 from bondgraph import (GY, TF, AlgebraicLoopError, BondGraph, C, CausalityError, I, Input, OneJunction, R, Se, Sf,
@@ -411,8 +411,8 @@ def check_energy_decays(system: ODESystem, seed: int) -> None:
 def test_random_bond_graph_is_passive(data: Any) -> None:
     net = random_bond_graph(HypothesisPick(data), sources=False)
     system = compile_for_hypothesis(net.bg)
-    if system is None:
-        return
+    assume(system is not None)          # an ill-posed graph is rejected (and counted) by hypothesis
+    assert system is not None
     seed = data.draw(st.integers(0, 2**31 - 1))
     check_power_balance(system, seed)
     check_energy_rate(system, seed)
@@ -424,8 +424,8 @@ def test_random_bond_graph_is_passive(data: Any) -> None:
 def test_random_bond_graph_with_sources_balances_power(data: Any) -> None:
     net = random_bond_graph(HypothesisPick(data), sources=True)
     system = compile_for_hypothesis(net.bg)
-    if system is None:
-        return
+    assume(system is not None)          # an ill-posed graph is rejected (and counted) by hypothesis
+    assert system is not None
     seed = data.draw(st.integers(0, 2**31 - 1))
     check_power_balance(system, seed)
     check_energy_rate(system, seed)
@@ -437,8 +437,8 @@ def test_random_circuit_is_passive(data: Any) -> None:
     pick = HypothesisPick(data)
     sources = bool(pick.integer(0, 1))
     system = compile_for_hypothesis(random_circuit(pick, sources=sources))
-    if system is None:
-        return
+    assume(system is not None)
+    assert system is not None
     seed = data.draw(st.integers(0, 2**31 - 1))
     check_power_balance(system, seed)
     check_energy_rate(system, seed)

@@ -149,7 +149,11 @@ def test_table2_literally_cannot_reach_12_2_mm_per_s(smooth):
     r = simulate(smooth.system, (0, 0.1), inputs={"V": 24.0, "P": 0.0},
                  params=smooth.parameter_values(TABLE2))
     v = r[smooth.velocity_output][-1]
-    assert v < 10.32e-3 < 12.2e-3                           # TARGETS.md
+    # TARGETS.md: with Kb Kg = 0.740 V s/rad the frictionless no-load speed at 24 V is
+    # 24 / 0.740 * 2 mm / 2 pi = 10.32 mm/s, below the paper's measured 12.2 mm/s
+    v_limit = 24.0 / (TABLE2.Kb * TABLE2.Kg) * 2e-3 / (2 * np.pi)
+    assert v_limit == pytest.approx(10.32e-3, rel=1e-3)
+    assert 0 < v < v_limit < 12.2e-3
 
 
 def test_parameter_change_without_recompiling(smooth):
