@@ -4,13 +4,18 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: venv test typecheck demo bench examples reproduce calibrate clean
+.PHONY: venv test typecheck demo bench examples reproduce calibrate clean mutation mutation-smoke coverage
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e ".[test,codegen,fmu,distributed,control]"
 	touch $(STAMP)
+
+MUTSTAMP = $(VENV)/.mutation-installed
+$(MUTSTAMP): $(STAMP)
+	$(PY) -m pip install -q -e ".[mutation]"
+	touch $(MUTSTAMP)
 
 venv: $(STAMP)
 
@@ -34,6 +39,19 @@ calibrate: $(STAMP)
 
 bench: $(STAMP)
 	MPLBACKEND=Agg $(PY) benchmarks/run_all.py
+
+# mutation testing (slow: hours for every physics module; see docs/testing.md)
+mutation: $(MUTSTAMP)
+	MPLBACKEND=Agg $(PY) tools/mutation.py --min-score 0.9
+
+# the CI-sized subset (about a minute)
+mutation-smoke: $(MUTSTAMP)
+	MPLBACKEND=Agg $(PY) tools/mutation.py --preset smoke --min-score 0.9
+
+# branch coverage of bondgraph and stages, uncovered branches listed; HTML report in out/coverage
+coverage: $(MUTSTAMP)
+	MPLBACKEND=Agg $(PY) -m pytest --cov=bondgraph --cov=stages --cov-branch \
+		--cov-report=term-missing:skip-covered --cov-report=html:out/coverage
 
 clean:
 	rm -rf $(VENV) build *.egg-info out
