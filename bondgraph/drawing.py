@@ -287,8 +287,8 @@ def draw_bond_graph(causality_or_system: Any, ax: "Axes | None" = None, *,
     >>> j = bg.add(OneJunction("loop"))
     >>> _ = bg.connect(Se("V", Input("V")), j); _ = bg.connect(j, R("R", 1e3))
     >>> _ = bg.connect(j, C("C", 1e-6))
-    >>> ax = draw_bond_graph(bg.compile())                       # doctest: +SKIP
-    >>> ax.figure.savefig("rc_bond_graph.png")                   # doctest: +SKIP
+    >>> ax = draw_bond_graph(bg.compile())
+    >>> ax.figure.savefig("rc_bond_graph.png")
     """
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
@@ -451,10 +451,19 @@ def causality_table(causality_or_system: Any) -> str:
 
     Examples
     --------
-    >>> print(causality_table(system))                             # doctest: +SKIP
-    bond  power: tail -> head         effort set by    flow set by
-       0  Se:V -> 1                   Se:V             1
-    ...
+    >>> from bondgraph import BondGraph, Se, R, C, OneJunction, Input
+    >>> bg = BondGraph("rc")
+    >>> j = bg.add(OneJunction("loop"))
+    >>> _ = bg.connect(Se("V", Input("V")), j); _ = bg.connect(j, R("R", 1e3))
+    >>> _ = bg.connect(j, C("C", 1e-6))
+    >>> print(causality_table(bg.compile()))
+    bond  power: tail -> head  effort set by  flow set by
+       0  Se:V -> 1(loop)      Se:V           1(loop)
+       1  1(loop) -> R:R       1(loop)        R:R
+       2  1(loop) -> C:C       C:C            1(loop)
+    <BLANKLINE>
+    storage element          causality
+    C  C                      integral
     """
     topo, causality = _as_causality(causality_or_system)
     if causality is None:

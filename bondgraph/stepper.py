@@ -51,8 +51,16 @@ class Stepper:
 
     Examples
     --------
-    >>> st = Stepper(system, 1e-3, Method.RK4, substeps=4)   # doctest: +SKIP
-    >>> x = st.step(x, u)                                      # doctest: +SKIP
+    One millisecond of the RC circuit (R C = 1 ms) charging from 0 V: ``1 - exp(-1) = 0.632``:
+
+    >>> from bondgraph.library import rc_circuit
+    >>> rc = rc_circuit(R=1e3, C=1e-6).compile()
+    >>> st = Stepper(rc, 1e-3, Method.RK4, substeps=20)
+    >>> x = st.step([0.0], [1.0])
+    >>> rc.state_names
+    ('C.v',)
+    >>> round(float(x[0]), 4)
+    0.6321
     """
 
     system: "ODESystem"

@@ -3,10 +3,16 @@ Carlo, run vectorised, on a local process pool, or on any ``concurrent.futures.E
 
 Examples
 --------
->>> from bondgraph.batch import grid, sweep, FixedStep               # doctest: +SKIP
->>> res = sweep(rc, grid({"R1.R": [1e3, 2e3, 4e3]}), (0.0, 5e-3),      # doctest: +SKIP
-...             inputs={"V": 1.0}, integrator=FixedStep(1e-5))
->>> res.final("C1.v").sel({"R1.R": 2e3}).data                          # doctest: +SKIP
+The RC circuit charged for 5 ms at three resistances: ``1 - exp(-t / (R C))`` is 0.993, 0.918
+and 0.713 for R C = 1, 2 and 4 ms:
+
+>>> from bondgraph.batch import grid, sweep, FixedStep
+>>> from bondgraph.library import rc_circuit
+>>> rc = rc_circuit(C=1e-6).compile()
+>>> res = sweep(rc, grid({"R.R": [1e3, 2e3, 4e3]}), (0.0, 5e-3),
+...             inputs={"V": 1.0}, integrator=FixedStep(1e-5), progress=False)
+>>> res.final("vC.v").data.round(3)
+array([0.993, 0.918, 0.713])
 """
 
 from .design import Cases, Distribution, LogNormal, Normal, Uniform, grid, monte_carlo

@@ -231,10 +231,17 @@ def sweep(system: "ODESystem", cases: Cases, t_span: tuple[float, float] | Seque
 
     Examples
     --------
-    >>> cases = grid({"R1.R": [1e3, 2e3]})                                  # doctest: +SKIP
-    >>> res = sweep(rc, cases, (0, 5e-3), inputs={"V": 1.0},                  # doctest: +SKIP
-    ...             integrator=FixedStep(1e-5))
-    >>> res.final("C1.v").data                                               # doctest: +SKIP
+    RC charging for 5 ms with R C = 1 and 2 ms: ``1 - exp(-5) = 0.9933``, ``1 - exp(-2.5) =
+    0.9179``:
+
+    >>> from bondgraph.batch import FixedStep, grid, sweep
+    >>> from bondgraph.library import rc_circuit
+    >>> rc = rc_circuit(C=1e-6).compile()
+    >>> cases = grid({"R.R": [1e3, 2e3]})
+    >>> res = sweep(rc, cases, (0, 5e-3), inputs={"V": 1.0},
+    ...             integrator=FixedStep(1e-5), progress=False)
+    >>> res.final("vC.v").data.round(4)
+    array([0.9933, 0.9179])
     """
     if not isinstance(cases, Cases):
         raise SweepError(f"cases must come from grid() or monte_carlo(), got {type(cases).__name__}")
