@@ -65,9 +65,14 @@ def _pos(owner: str, role: str, v: Any, unit: str, *, allow_zero: bool = False) 
 class Wall:
     """A stiff one-sided wall in the carriage's way.
 
+    Give either ``position`` (a wall fixed in space) or ``gap`` (a wall that appears at
+    ``t_on`` at the carriage's position at that instant plus ``side * gap``: the runner places it
+    with :meth:`placed`). Until it is placed, a gap wall sits 1 km away on its side (its gate is
+    off anyway before ``t_on``).
+
     Parameters
     ----------
-    position : float
+    position : float, optional
         Carriage position at which contact begins [m].
     side : int
         +1: the wall blocks motion beyond ``position`` in the positive direction; -1: negative.
@@ -81,24 +86,39 @@ class Wall:
         of critical for the calibrated stage, whose reflected mass is about 2e4 kg, on 1e8 N/m).
     t_on, t_off : float
         Times at which the wall appears and disappears [s].
+    gap : float, optional
+        Instead of ``position``: distance ahead of the carriage at ``t_on`` [m] (>= 0).
+
+    Examples
+    --------
+    >>> w = Wall(gap=50e-6, side=-1, t_on=1.0)
+    >>> round(w.placed(2e-3).position * 1e3, 6)      # [mm]
+    1.95
     """
 
-    position: float
+    position: float | None = None
     side: int = 1
     stiffness: float = 1e8
     smoothing: float = 1e-6
     damping: float = 2e5
     t_on: float = 0.0
     t_off: float = math.inf
+    gap: float | None = None
 
     def __post_init__(self) -> None:
-        try:
-            pos = float(self.position)
-        except (TypeError, ValueError):
-            pos = math.nan
-        if not math.isfinite(pos):
-            raise StageParameterError(f"Wall: position must be a finite number [m], got "
-                                      f"{self.position!r}")
+        if (self.position is None) == (self.gap is None):
+            raise StageParameterError("Wall: give exactly one of position (a wall fixed in space "
+                                      "[m]) or gap (placed ahead of the carriage at t_on [m])")
+        if self.gap is not None:
+            _pos("Wall", "gap", self.gap, "m", allow_zero=True)
+        else:
+            try:
+                pos = float(self.position)  # type: ignore[arg-type]
+            except (TypeError, ValueError):
+                pos = math.nan
+            if not math.isfinite(pos):
+                raise StageParameterError(f"Wall: position must be a finite number [m], got "
+                                          f"{self.position!r}")
         if self.side not in (1, -1):
             raise StageParameterError(f"Wall: side must be +1 (blocks positive motion) or -1, "
                                       f"got {self.side!r}")
@@ -113,9 +133,19 @@ class Wall:
         """Gate value at time ``t`` [s]: 1.0 while the wall is present, else 0.0."""
         return 1.0 if self.t_on <= t < self.t_off else 0.0
 
+    def placed(self, carriage: float) -> "Wall":
+        """This wall with a fixed position: for a gap wall, ``carriage + side * gap`` [m] (the
+        carriage's position at ``t_on``); a fixed wall is returned as it is."""
+        if self.gap is None:
+            return self
+        return dataclasses.replace(self, position=float(carriage) + self.side * float(self.gap),
+                                   gap=None)
+
     def parameter_values(self) -> dict[str, float]:
-        """Values of the wall's parameters in the compiled stage."""
-        return {"wall.position": float(self.position), "wall.stiffness": float(self.stiffness),
+        """Values of the wall's parameters in the compiled stage (an unplaced gap wall: 1 km
+        away on its side)."""
+        pos = self.side * 1e3 if self.position is None else float(self.position)
+        return {"wall.position": pos, "wall.stiffness": float(self.stiffness),
                 "wall.smoothing": float(self.smoothing), "wall.damping": float(self.damping)}
 
 
