@@ -21,7 +21,9 @@ import math
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
-__all__ = ["Measurement", "Controller"]
+from ..errors import StageSignalError
+
+__all__ = ["Measurement", "Controller", "Handover", "check_timing", "carry_pending"]
 
 
 @dataclass(frozen=True)
@@ -75,3 +77,57 @@ class Controller(Protocol):
              ) -> tuple[float, Any]:
         """One tick: the voltage to apply now [V] and the new state."""
         ...
+
+
+@dataclass(frozen=True)
+class Handover:
+    """What a controller leaves to the next one at a bumpless switch.
+
+    A controller that can hand over implements ``handover(state) -> Handover``; one that can take
+    over implements ``resume(handover) -> state`` (both optional: a controller without them
+    starts from :meth:`Controller.init`). :class:`stages.control.ModeSwitch` calls them.
+
+    Attributes
+    ----------
+    previous_error : float or None
+        The last error ``r - x`` the old controller saw [m] (the new one's derivative then
+        continues instead of restarting at zero).
+    previous_reference : float or None
+        The last reference [m] (for a reference-velocity estimate).
+    last_command : float
+        The last voltage the old controller computed [V] (integral action is initialised from it).
+    pending : tuple of float
+        Voltages already computed and not yet applied (the delay line) [V], next first.
+    """
+
+    previous_error: float | None = None
+    previous_reference: float | None = None
+    last_command: float = 0.0
+    pending: tuple[float, ...] = ()
+
+
+def carry_pending(pending: tuple[float, ...], last: float, n: int) -> tuple[float, ...]:
+    """A delay line of ``n`` voltages from another controller's ``pending`` line [V]: the next
+    ``n`` in order, padded with the most recent voltage (``pending[-1]``, else ``last``).
+
+    Examples
+    --------
+    >>> carry_pending((1.0, 2.0), 0.5, 3), carry_pending((), 0.5, 1), carry_pending((1.0, 2.0), 0.0, 1)
+    ((1.0, 2.0, 2.0), (0.5,), (1.0,))
+    """
+    line = tuple(pending[:n])
+    fill = pending[-1] if pending else last
+    return line + (fill,) * (n - len(line))
+
+
+def check_timing(owner: str, dt: Any, v_max: Any, delay_samples: Any = 0) -> None:
+    """Check the common settings of a controller: ``dt`` [s] and ``v_max`` [V] positive and
+    finite, ``delay_samples`` an integer >= 0; raise :class:`~stages.errors.StageSignalError`
+    naming ``owner`` otherwise."""
+    for role, v, unit in (("dt", dt, "s"), ("v_max", v_max, "V")):
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise StageSignalError(f"{owner}: {role} must be a positive number [{unit}], got "
+                                   f"{v!r}")
+    if isinstance(delay_samples, bool) or not isinstance(delay_samples, int) or delay_samples < 0:
+        raise StageSignalError(f"{owner}: delay_samples must be an integer >= 0, got "
+                               f"{delay_samples!r}")
