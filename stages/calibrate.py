@@ -33,6 +33,7 @@ import numpy as np
 from .errors import StageError
 from .fit import FitResult, FreeParameter, least_squares_fit
 from .identify import rise_and_settling
+from .results import StepMetrics, step_metrics
 
 __all__ = ["CalibrationError", "Target", "PAPER_TARGETS", "OPEN_LOOP_VOLTAGES",
            "open_loop_runs", "OpenLoopRun", "ClosedLoopRun", "closed_loop", "StepMetrics",
@@ -157,66 +158,6 @@ def open_loop_runs(stage: Any, params: Any = None, *, voltages: Sequence[float] 
         t70, ts = rise_and_settling(t, v, v_end, rise=0.7, band=0.02)
         out.append(OpenLoopRun(float(V), t, v, v_end, t70, ts))
     return out
-
-
-@dataclass(frozen=True)
-class StepMetrics:
-    """Metrics of a position step response (Fig. 3).
-
-    Attributes
-    ----------
-    step : float
-        Step size [m].
-    peak_velocity : float
-        Largest carriage velocity [m/s].
-    overshoot : float
-        ``(max x - step) / step`` [-].
-    settling : float
-        Time after which ``|x - step|`` stays within 2 % of the step [s].
-    steady_state_error : float
-        ``step - x`` at the end [m].
-    leaves_saturation : float
-        First time the command drops below the supply after saturating [s].
-    """
-
-    step: float
-    peak_velocity: float
-    overshoot: float
-    settling: float
-    steady_state_error: float
-    leaves_saturation: float
-
-
-def step_metrics(t: Any, x: Any, v: Any, u: Any, step: float, *, band: float = 0.02,
-                 v_supply: float = 24.0) -> StepMetrics:
-    """Peak velocity, overshoot, 2 % settling time, steady-state error of a step response.
-
-    Parameters
-    ----------
-    t, x, v, u : array_like
-        Time [s], position [m], velocity [m/s], applied voltage [V].
-    step : float
-        Reference step [m] (applied at ``t[0]``).
-    band : float
-        Settling band as a fraction of the step.
-    v_supply : float
-        Saturation level [V].
-    """
-    t, x, v, u = (np.asarray(a, dtype=float) for a in (t, x, v, u))
-    e = np.abs(x - step)
-    out = np.flatnonzero(e > band * abs(step))
-    settle = math.nan if out.size and out[-1] == t.size - 1 else (
-        float(t[out[-1] + 1] - t[0]) if out.size else 0.0)
-    sat = np.abs(u) >= v_supply * (1 - 1e-9)
-    k = np.flatnonzero(sat)
-    leave = math.nan
-    if k.size:
-        after = np.flatnonzero(~sat[k[0]:])
-        leave = float(t[k[0] + after[0]] - t[0]) if after.size else math.nan
-    sgn = 1.0 if step >= 0 else -1.0
-    return StepMetrics(step, float(np.max(sgn * v)) * sgn,
-                       float((np.max(sgn * x) - abs(step)) / abs(step)), settle,
-                       float(step - np.mean(x[-10:])), leave)
 
 
 @dataclass(frozen=True)

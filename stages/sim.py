@@ -1,9 +1,20 @@
-"""Closed-loop simulation of the stage: a sampled controller driving the twin at 1 kHz.
+"""The stage's one closed-loop runner: any controller against the twin at 1 kHz, with faults.
 
-At each tick ``t_k = k dt`` the encoder counts of the carriage position are read, the controller
-computes a voltage (applied after its delay) and the plant is advanced to ``t_{k+1}`` with the
-voltage held (zero-order hold), by a fixed-step *plant stepper*: anything with
-``step_list(x: list, u: list) -> list``.
+At each tick ``t_k = k dt``:
+
+1. plant changes due at ``t_k`` are made (a friction change or drift, a wall placed ahead of
+   the carriage): the parameter vector is swapped, nothing is recompiled;
+2. the encoder counts of the carriage position are read (``floor(x * counts_per_metre)``) and
+   passed through the encoder faults; the :class:`~stages.control.Measurement` carries them,
+   the position they give, the time and (``measure_current=True``) the motor current;
+3. a supervisor, if given, sees the measurement, the reference and the voltage applied over the
+   interval that ended at ``t_k``; when its verdict asks for another mode, the controller is
+   switched bumplessly (:class:`~stages.control.ModeSwitch`; ``Mode.STOP`` is zero volts,
+   latched);
+4. the controller computes its command; the bridge faults (supply sag, a failed direction, a
+   driver fault) and the bridge's saturation at the supply give the applied voltage;
+5. the plant is advanced to ``t_{k+1}`` with the voltage and the load held (zero-order hold) by
+   a fixed-step *plant stepper*: anything with ``step_list(x: list, u: list) -> list``.
 
 The default plant stepper (:func:`make_plant_stepper`) is the compiled RK4 ticker of
 :mod:`bondgraph.codegen` (``make_backend(system, Backend.C).ticker(...)``) for the smooth
@@ -13,14 +24,15 @@ to the pure-Python :class:`bondgraph.stepper.Stepper`, which integrates the same
 :class:`bondgraph.stickslip.StickSlipStepper` (Python). Any other backend is plugged in with
 ``stepper_factory=``.
 
-This is the one closed loop of the stage: :mod:`stages.calibrate`, :mod:`stages.reproduce` and
-``benchmarks/bench_stage.py`` all run through :func:`run_closed_loop`.
+With :class:`~stages.control.OpenLoop` this is also the 1 kHz open-loop runner.
 
 Examples
 --------
->>> from stages import build_stage, PDController                      # doctest: +SKIP
->>> res = run_closed_loop(build_stage(), 1e-3, 0.5, PDController(kp=1e5))  # doctest: +SKIP
->>> res.step_metrics(1e-3).overshoot                                  # doctest: +SKIP
+>>> from stages import CALIBRATED, build_stage
+>>> from stages.control import PDController
+>>> res = run_closed_loop(build_stage(CALIBRATED), 1e-3, 0.3, PDController.stiff())
+>>> bool(abs(res.position[-1] - 1e-3) < 50e-6), str(res.mode[-1])
+(True, 'stiff')
 """
 
 from __future__ import annotations
@@ -28,7 +40,7 @@ from __future__ import annotations
 import functools
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
@@ -38,19 +50,27 @@ from bondgraph.numeric import BoundModel
 from bondgraph.stepper import Method, Stepper
 from bondgraph.stickslip import StickSlipStepper
 
-from .control import Measurement, PDController
+from .control import Controller, Measurement, ModeSwitch
+from .control.references import Reference
 from .encoder import _EDGE_EPS
 from .errors import StageSignalError, StageSimulationError
-from .model import FrictionModel, StageModel, _compile
-from .obstruction import Obstruction
+from .faults import Fault, FaultSet, as_fault_set
+from .model import FrictionModel, StageModel, _compile, build_stage
+from .obstruction import Obstruction, Wall
 from .params import StageParams
+from .results import ClosedLoopResult, StepMetrics, step_metrics
+from .supervisor.base import Mode, Supervisor, SupervisorEvent
 
-__all__ = ["PlantStepper", "ClosedLoopResult", "StepMetrics", "run_closed_loop",
-           "make_plant_stepper", "DEFAULT_SUBSTEPS"]
+__all__ = ["PlantStepper", "ClosedLoopResult", "StepMetrics", "step_metrics", "run_closed_loop",
+           "make_plant_stepper", "DEFAULT_SUBSTEPS", "FRICTION_RESOLUTION"]
 
 #: RK4 steps per 1 ms tick: the fewest whose error after a 24 V step is at most 1e-6 of each
 #: state's range against ``solve_ivp`` at rtol 1e-12 (``docs/performance.md``, Code generation).
 DEFAULT_SUBSTEPS = 8
+#: A drifting friction factor is applied to the plant whenever it has moved by this much [-]
+#: (a 1 -> 1.5 drift is a staircase of 100 steps of 0.5 %).
+FRICTION_RESOLUTION = 5e-3
+_FRICTION_KEYS = ("Fc_pos", "Fs_pos", "b_pos", "Fc_neg", "Fs_neg", "b_neg")
 
 
 class PlantStepper(Protocol):
@@ -94,6 +114,14 @@ def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: Stag
     -------
     PlantStepper
         An object with ``step_list(x, u) -> x_next``.
+
+    Examples
+    --------
+    >>> from stages import CALIBRATED, build_stage
+    >>> st = build_stage(CALIBRATED)
+    >>> x = make_plant_stepper(st, 1e-3, 8, CALIBRATED).step_list([0.0, 0.0, 0.0], [12.0, 0.0])
+    >>> x[0] > 0                       # the current rises under 12 V
+    True
     """
     if not isinstance(backend, Backend):
         raise StageSignalError(f"make_plant_stepper: backend must be a bondgraph.codegen.Backend "
@@ -116,87 +144,11 @@ def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: Stag
     return Stepper(model.system, dt, Method.RK4, substeps, values)
 
 
-@dataclass(frozen=True)
-class StepMetrics:
-    """Step-response figures: overshoot [%], settling time [s] (band), peak velocity [m/s]."""
-
-    overshoot: float
-    settling_time: float
-    peak_velocity: float
-    steady_state_error: float
-    band: float
-
-
-@dataclass(frozen=True)
-class ClosedLoopResult:
-    """Sampled trajectories of a closed-loop run (one row per control tick).
-
-    Attributes
-    ----------
-    t : ndarray
-        Tick times [s].
-    reference : ndarray
-        Reference position [m].
-    position : ndarray
-        True carriage position [m] at the tick.
-    counts : ndarray of int64
-        Encoder counts read at the tick.
-    voltage : ndarray
-        Voltage commanded to the H-bridge over ``[t_k, t_k + dt)`` [V] (after the controller's
-        saturation and delay).
-    current : ndarray
-        Motor current [A] at the tick.
-    velocity : ndarray
-        Carriage velocity [m/s] at the tick.
-    """
-
-    t: np.ndarray
-    reference: np.ndarray
-    position: np.ndarray
-    counts: np.ndarray
-    voltage: np.ndarray
-    current: np.ndarray
-    velocity: np.ndarray
-
-    @property
-    def error(self) -> np.ndarray:
-        """Tracking error ``reference - position`` [m]."""
-        return self.reference - self.position
-
-    def step_metrics(self, target: float, band: float = 0.02) -> StepMetrics:
-        """Overshoot, settling time (last exit from ``+-band*|target|``) and peak velocity."""
-        if target == 0:
-            raise StageSignalError("step_metrics: target must be non-zero [m]")
-        x = self.position / target
-        over = max(0.0, float(np.max(x)) - 1.0) * 100.0
-        outside = np.nonzero(np.abs(x - 1.0) > band)[0]
-        ts = float(self.t[outside[-1] + 1]) if outside.size and outside[-1] + 1 < self.t.size \
-            else (math.inf if outside.size else float(self.t[0]))
-        return StepMetrics(over, ts, float(np.max(np.abs(self.velocity))),
-                           float(target - self.position[-1]), band)
-
-    def plot(self, axes: Any = None) -> Any:
-        """Plot position and reference [mm], voltage [V] and current [A] against time."""
-        import matplotlib.pyplot as plt
-        if axes is None:
-            _, axes = plt.subplots(3, 1, sharex=True, figsize=(7, 6))
-        axes[0].plot(self.t, self.reference * 1e3, "--", label="reference")
-        axes[0].plot(self.t, self.position * 1e3, label="position")
-        axes[0].set_ylabel("x [mm]")
-        axes[0].legend()
-        axes[1].plot(self.t, self.voltage)
-        axes[1].set_ylabel("V [V]")
-        axes[2].plot(self.t, self.current)
-        axes[2].set_ylabel("i [A]")
-        axes[2].set_xlabel("time [s]")
-        for a in axes:
-            a.grid(True, alpha=0.3)
-        return axes
-
-
 def _reference(reference: Any, t: np.ndarray) -> np.ndarray:
-    if callable(reference):
-        r = np.array([float(reference(tk)) for tk in t])
+    if isinstance(reference, Reference):
+        r = np.asarray(reference(t), dtype=float)           # vectorised: one call
+    elif callable(reference):
+        r = np.array([float(reference(tk)) for tk in t.tolist()])
     else:
         arr = np.asarray(reference, dtype=float)
         if arr.ndim == 0:
@@ -212,24 +164,118 @@ def _reference(reference: Any, t: np.ndarray) -> np.ndarray:
     return r
 
 
+def _controller(controller: Any, supervisor: Any) -> tuple[Controller, ModeSwitch | None]:
+    if isinstance(controller, Mapping):
+        controller = ModeSwitch.of(controller)
+    if not isinstance(controller, Controller):
+        raise StageSignalError(f"run_closed_loop: controller must follow the Controller "
+                               f"protocol (dt, v_max, init(), step(state, t, measurement, "
+                               f"reference)) or be a mapping {{Mode: controller}}, got "
+                               f"{type(controller).__name__}")
+    if supervisor is not None and not isinstance(supervisor, Supervisor):
+        raise StageSignalError(f"run_closed_loop: supervisor must follow the Supervisor "
+                               f"protocol (dt, init(), step(state, t, measurement, reference, "
+                               f"applied)), got {type(supervisor).__name__}")
+    if isinstance(controller, ModeSwitch):
+        return controller, controller
+    if supervisor is not None:
+        sw = ModeSwitch.of({Mode.STIFF: controller})
+        return sw, sw
+    return controller, None
+
+
+def _plant_model(model: StageModel, obstruction: Obstruction | None, wall: Wall | None,
+                 params: StageParams) -> StageModel:
+    """The model to step: with the wall's contact (built once per structure) when needed."""
+    if wall is None:
+        return model if obstruction is model.obstruction else replace(model,
+                                                                      obstruction=obstruction)
+    obs = replace(obstruction or Obstruction(), wall=wall)
+    if model.wall_input is not None and model.obstruction is not None and \
+            model.obstruction.wall is not None and model.obstruction.wall.side == wall.side:
+        return replace(model, obstruction=obs)
+    built = build_stage(model.params, friction=model.friction, obstruction=obs,
+                        ppr=model.encoder.ppr, quadrature=model.encoder.quadrature)
+    return built
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """What is known before the run: ticks, reference, load, wall gate, parameter epochs."""
+
+    t: np.ndarray
+    ref: list[float]
+    load: list[float]
+    gate: list[float] | None
+    epochs: dict[int, StageParams]      # tick -> parameter set from that tick on
+    wall: Wall | None
+    k_wall: int | None                  # tick at which a gap wall is placed
+
+
+def _plan(model: StageModel, p: StageParams, reference: Any, n: int, dt: float,
+          obs: Obstruction | None, load: Any, faults: FaultSet, resolution: float) -> _Plan:
+    t = np.arange(n + 1) * dt
+    tl = t.tolist()
+    ref = _reference(reference, t).tolist()
+    extra = [0.0] * (n + 1) if load is None else [
+        float(load(tk) if callable(load) else load) for tk in tl]
+    P = [(obs.load_at(tk) if obs is not None else 0.0) + extra[k] + faults.load(tk)
+         for k, tk in enumerate(tl)]
+    if not all(map(math.isfinite, P)):
+        raise StageSignalError("run_closed_loop: the load force is NaN or inf at some tick; "
+                               "give a finite load [N]")
+    wall = obs.wall if obs is not None else None
+    if faults.wall is not None:
+        if wall is not None:
+            raise StageSignalError("run_closed_loop: a wall is given both in the obstruction "
+                                   "and in the faults; the stage has one wall contact")
+        wall = faults.wall
+    gate = [wall.active(tk) for tk in tl] if wall is not None else None
+    k_wall = None
+    if wall is not None and wall.gap is not None:
+        k_wall = next((k for k, g in enumerate(gate or ()) if g), None)
+    change = obs.friction_change if obs is not None else None
+    k_change = next((k for k, tk in enumerate(tl) if tk >= change.t), None) if change else None
+    epochs: dict[int, StageParams] = {}
+    base, applied = p, 1.0
+    if faults.changes_friction or k_change is not None:
+        for k, tk in enumerate(tl):
+            s = faults.friction_scale(tk)
+            due = k == k_change or abs(s - applied) > resolution or (s != applied and s == 1.0)
+            if not due:
+                continue
+            if k == k_change:
+                assert change is not None
+                base = change.apply(base)
+            applied = s
+            epochs[k] = base if s == 1.0 else base.with_values(
+                {key: getattr(base, key) * s for key in _FRICTION_KEYS})
+    return _Plan(t, ref, P, gate, epochs, wall, k_wall)
+
+
 def run_closed_loop(model: StageModel, reference: Any, duration: float,
-                    controller: PDController, *, dt: float | None = None,
-                    substeps: int = DEFAULT_SUBSTEPS, params: StageParams | None = None,
-                    x0: float = 0.0, obstruction: Obstruction | None = None, load: Any = None,
-                    backend: Backend = Backend.C,
-                    stepper_factory: StepperFactory | None = None) -> ClosedLoopResult:
-    """Run the stage under a sampled controller.
+                    controller: Controller | Mapping[Mode, Controller], *,
+                    dt: float | None = None, substeps: int = DEFAULT_SUBSTEPS,
+                    params: StageParams | None = None, x0: float = 0.0,
+                    obstruction: Obstruction | None = None, load: Any = None,
+                    faults: FaultSet | Fault | Any = None, supervisor: Supervisor | None = None,
+                    measure_current: bool = False, backend: Backend = Backend.C,
+                    stepper_factory: StepperFactory | None = None,
+                    friction_resolution: float = FRICTION_RESOLUTION) -> ClosedLoopResult:
+    """Run the stage under a sampled controller, with faults and a supervisor.
 
     Parameters
     ----------
     model : StageModel
         From :func:`stages.model.build_stage` (its friction realisation decides the stepper).
-    reference : float, callable or array
-        Reference position [m]: a constant, ``reference(t)``, or one value per tick.
+    reference : float, callable, array or Reference
+        Reference position [m]: a constant, ``reference(t)``, one value per tick, or a
+        :class:`~stages.control.references.Reference` (evaluated once on all ticks).
     duration : float
         Length of the run [s].
-    controller : PDController
-        The controller (its ``dt`` is the tick unless ``dt`` is given).
+    controller : Controller or mapping {Mode: Controller}
+        Any controller of :mod:`stages.control` (its ``dt`` is the tick unless ``dt`` is given);
+        a mapping becomes a bumpless :class:`~stages.control.ModeSwitch`.
     dt : float, optional
         Control period [s]; default ``controller.dt``.
     substeps : int
@@ -241,15 +287,25 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
     x0 : float
         Initial carriage position [m] (at rest).
     obstruction : Obstruction, optional
-        Default the model's; the wall needs a model built with a wall.
+        Default the model's (wall, load, friction change).
     load : float or callable, optional
         Extra load force ``P`` [N] (opposing positive motion), added to the obstruction's.
+    faults : Fault, iterable of Fault or FaultSet, optional
+        Faults of :mod:`stages.faults` appearing during the run. A wall (in the faults or the
+        obstruction) on a model built without one is added (the wall's structure is compiled
+        once and cached).
+    supervisor : Supervisor, optional
+        Stepped every tick with ``step(state, t, measurement, reference, applied)``; its
+        verdict's mode switches the controller when ``controller`` has one for that mode
+        (``Mode.STOP`` always: zero volts, latched); its events are in the result.
+    measure_current : bool
+        Give the motor current [A] in the measurement (a current sense is fitted).
     backend : Backend
-        Plant backend of the default stepper (see :func:`make_plant_stepper`): ``Backend.C``
-        (compiled, the default; Python with a warning when no compiler exists) or
-        ``Backend.NUMPY`` (the pure-Python ``Stepper``).
+        Plant backend of the default stepper (see :func:`make_plant_stepper`).
     stepper_factory : callable, optional
         ``(model, dt, substeps, params) -> PlantStepper``; replaces :func:`make_plant_stepper`.
+    friction_resolution : float
+        A drifting friction factor is applied whenever it moved by this much [-].
 
     Returns
     -------
@@ -257,95 +313,154 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
 
     Examples
     --------
-    >>> from stages import CALIBRATED, PAPER_K, build_stage                 # doctest: +SKIP
-    >>> stage = build_stage(CALIBRATED)                                    # doctest: +SKIP
-    >>> res = run_closed_loop(stage, 1e-3, 0.6, PDController(kp=PAPER_K))  # doctest: +SKIP
-    >>> round(res.step_metrics(1e-3).peak_velocity * 1e3, 1)               # doctest: +SKIP
-    11.2
+    >>> from stages import CALIBRATED, build_stage
+    >>> from stages.control import PDController
+    >>> from stages.faults import SupplySag
+    >>> res = run_closed_loop(build_stage(CALIBRATED), 2e-3, 0.2, PDController.stiff(),
+    ...                       faults=SupplySag(volts=12.0, t_on=0.0))
+    >>> float(res.voltage.max()), float(res.applied.max())
+    (24.0, 12.0)
     """
     if not isinstance(model, StageModel):
         raise StageSignalError(f"run_closed_loop: model must be a StageModel (build_stage()), "
                                f"got {type(model).__name__}")
-    if not isinstance(controller, PDController):
-        raise StageSignalError(f"run_closed_loop: controller must be a PDController, got "
-                               f"{type(controller).__name__}")
-    dt = controller.dt if dt is None else float(dt)
+    ctl, switch = _controller(controller, supervisor)
+    dt = ctl.dt if dt is None else float(dt)
     if not (dt > 0 and math.isfinite(duration) and duration > 0):
         raise StageSignalError(f"run_closed_loop: dt = {dt} s and duration = {duration} s must be "
                                "positive")
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise StageSignalError(f"run_closed_loop: substeps must be a positive integer, got "
                                f"{substeps!r}")
+    fs = as_fault_set(faults)
     p = model.params if params is None else params
     obs = model.obstruction if obstruction is None else obstruction
-    if obs is not None and obs.wall is not None and model.wall_input is None:
-        raise StageSignalError("run_closed_loop: the obstruction has a wall but the model was "
-                               "built without one; use build_stage(params, obstruction=...)")
+    n = int(round(duration / dt))
+    plan = _plan(model, p, reference, n, dt, obs, load, fs, float(friction_resolution))
+    plant = _plant_model(model, obs, plan.wall, p)
     factory: StepperFactory = (functools.partial(make_plant_stepper, backend=backend)
                                if stepper_factory is None else stepper_factory)
-    n = int(round(duration / dt))
-    t = np.arange(n + 1) * dt
-    ref = _reference(reference, t).tolist()
-    sysm = model.system
+    return _loop(plant, p, plan, ctl, switch, supervisor, fs, x0, dt, substeps, factory,
+                 bool(measure_current))
+
+
+def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller,
+          switch: ModeSwitch | None, supervisor: Supervisor | None, fs: FaultSet, x0: float,
+          dt: float, substeps: int, factory: StepperFactory, measure_current: bool
+          ) -> ClosedLoopResult:
+    sysm = plant.system
     names = sysm.input_names
-    iv, ip = names.index(model.voltage_input), names.index(model.load_input)
-    iw = names.index(model.wall_input) if model.wall_input is not None else None
-    ix = sysm.state_index(model.position_state)
-    # inputs other than the voltage are known in advance: one value per tick
-    tl = t.tolist()
-    P = [(obs.load_at(tk) if obs is not None else 0.0)
-         + (0.0 if load is None else float(load(tk) if callable(load) else load)) for tk in tl]
-    gate = [obs.wall.active(tk) for tk in tl] if (
-        iw is not None and obs is not None and obs.wall is not None) else None
-    change = obs.friction_change if obs is not None else None
-    k_change = next((k for k, tk in enumerate(tl) if tk >= change.t), None) if change else None
-    segments = [(0, p)]                        # (first tick, parameter set) for the outputs
-    stepper = factory(model, dt, substeps, p)
-    step = stepper.step_list
-    cpm = model.encoder.counts_per_metre
-    eps = _EDGE_EPS
+    iv, ip = names.index(plant.voltage_input), names.index(plant.load_input)
+    iw = names.index(plant.wall_input) if plant.wall_input is not None else None
+    ix = sysm.state_index(plant.position_state)
+    icur = sysm.state_index("motor.L.i")
+    n = plan.t.size - 1
+    tl, ref, P, gate, epochs = plan.t.tolist(), plan.ref, plan.load, plan.gate, plan.epochs
+    segments: list[tuple[int, StageModel, StageParams]] = [(0, plant, p)]
+    step = factory(plant, dt, substeps, p).step_list
+    cpm = plant.encoder.counts_per_metre
+    eps, floor = _EDGE_EPS, math.floor
     ctl = controller.step
-    x = model.initial_state(x0).tolist()
+    vs = float(p.V_supply)
+    fvolt = fs.voltage if any(type(f).voltage is not Fault.voltage for f in fs.faults) else None
+    fcount = fs.read_counts if any(type(f).counts is not Fault.counts or
+                                   type(f).counter_frozen is not Fault.counter_frozen
+                                   for f in fs.faults) else None
+    x = plant.initial_state(x0).tolist()
     u = [0.0] * len(names)
     state = controller.init()
+    sup_step = supervisor.step if supervisor is not None else None
+    sup_state = supervisor.init() if supervisor is not None else None
+    modes_ok = set(switch.modes) | {Mode.STOP} if switch is not None else set()
+    events: list[SupervisorEvent] = []
     X = [x]
     cnt = [0] * (n + 1)
     volt = [0.0] * (n + 1)
-    finite = math.isfinite
+    appl = [0.0] * (n + 1)
+    mode = [Mode.STIFF] * (n + 1)
+    c = 0
+    a = 0.0
+    new = Measurement
     for k in range(n + 1):
-        if k == k_change:
-            assert change is not None
-            p = change.apply(p)
-            segments.append((k, p))
-            step = factory(model, dt, substeps, p).step_list
-        c = math.floor(x[ix] * cpm + eps)     # Encoder.counts, inlined (same arithmetic)
+        if k in epochs or k == plan.k_wall:
+            plant, p = _epoch(plant, p, epochs.get(k, p), k == plan.k_wall, x[ix])
+            segments.append((k, plant, p))
+            step = factory(plant, dt, substeps, p).step_list
+        xp = x[ix]
+        if not -1e30 < xp < 1e30:
+            raise StageSimulationError(f"run_closed_loop: the state became non-finite at t = "
+                                       f"{tl[k]:.6g} s; raise substeps (dt/substeps must "
+                                       "resolve L/R)")
         tk = tl[k]
-        v_cmd, state = ctl(state, tk, Measurement(tk, c, c / cpm), ref[k])
-        cnt[k], volt[k] = c, v_cmd
+        ct = floor(xp * cpm + eps)     # Encoder.counts, inlined (same arithmetic)
+        c = ct if fcount is None else fcount(tk, ct, c if k else ct)
+        meas = new(tk, c, c / cpm, x[icur] if measure_current else None)
+        if sup_step is not None:
+            verdict, sup_state = sup_step(sup_state, tk, meas, ref[k], a)
+            if verdict.events:
+                events.extend(verdict.events)
+            if verdict.mode is not state.mode and verdict.mode in modes_ok:
+                assert switch is not None
+                state = switch.request(state, verdict.mode)
+        v, state = ctl(state, tk, meas, ref[k])
+        cnt[k], volt[k] = c, v
+        if switch is not None:
+            mode[k] = state.mode
+        a = v if fvolt is None else fvolt(tk, v, vs)
+        a = vs if a > vs else (-vs if a < -vs else a)
+        appl[k] = a
         if k == n:
             break
-        u[iv] = v_cmd
+        u[iv] = a
         u[ip] = P[k]
         if gate is not None:
             u[iw] = gate[k]                    # type: ignore[index]
         x = step(x, u)
-        if not all(map(finite, x)):
-            raise StageSimulationError(f"run_closed_loop: the state became non-finite at t = "
-                                       f"{t[k + 1]:.6g} s; raise substeps (dt/substeps must "
-                                       "resolve L/R)")
         X.append(x)
+    return _result(plan, segments, X, cnt, volt, appl, mode, events, fs, ix)
+
+
+def _epoch(plant: StageModel, p: StageParams, new_p: StageParams, place_wall: bool,
+           x: float) -> tuple[StageModel, StageParams]:
+    """A plant change: new parameter values and/or the gap wall placed at ``x`` [m]."""
+    if place_wall:
+        assert plant.obstruction is not None and plant.obstruction.wall is not None
+        placed = plant.obstruction.wall.placed(x)
+        plant = replace(plant, obstruction=replace(plant.obstruction, wall=placed))
+    return plant, new_p
+
+
+def _result(plan: _Plan, segments: list[tuple[int, StageModel, StageParams]], X: list[Any],
+            cnt: list[int], volt: list[float], appl: list[float], mode: list[Mode],
+            events: list[SupervisorEvent], fs: FaultSet, ix: int) -> ClosedLoopResult:
+    n = plan.t.size - 1
     Xa = np.array(X).T
+    if not np.all(np.isfinite(Xa)):
+        k = int(np.flatnonzero(~np.all(np.isfinite(Xa), axis=0))[0])
+        raise StageSimulationError(f"run_closed_loop: the state became non-finite at t = "
+                                   f"{plan.t[k]:.6g} s; raise substeps (dt/substeps must "
+                                   "resolve L/R)")
+    plant = segments[0][1]
+    sysm = plant.system
+    names = sysm.input_names
     U = np.zeros((len(names), n + 1))
-    U[iv], U[ip] = volt, P
-    if gate is not None:
-        U[iw] = gate
+    U[names.index(plant.voltage_input)] = appl
+    U[names.index(plant.load_input)] = plan.load
+    if plant.wall_input is not None and plan.gate is not None:
+        U[names.index(plant.wall_input)] = plan.gate
     io = sysm.output_names
-    ii, ivel = io.index(model.current_output), io.index(model.velocity_output)
     Y = np.empty((len(io), n + 1))
-    bounds = [k for k, _ in segments] + [n + 1]
-    for (k0, pk), k1 in zip(segments, bounds[1:]):
-        pv: Mapping[Any, float] = model.parameter_values(pk)
-        Y[:, k0:k1] = BoundModel(sysm, pv).outputs_batch(
-            Xa[:, k0:k1], U[:, k0:k1])
-    return ClosedLoopResult(t, np.asarray(ref), Xa[ix].copy(), np.asarray(cnt, dtype=np.int64),
-                            np.asarray(volt), Y[ii], Y[ivel])
+    bounds = [k for k, _, _ in segments] + [n + 1]
+    for (k0, mk, pk), k1 in zip(segments, bounds[1:]):
+        if k1 > k0:
+            Y[:, k0:k1] = BoundModel(sysm, mk.parameter_values(pk)).outputs_batch(
+                Xa[:, k0:k1], U[:, k0:k1])
+    force = Y[io.index("wall.force")] if "wall.force" in io else np.zeros(n + 1)
+    tl = plan.t.tolist()
+    pin = np.array([fs.driver_fault(tk) for tk in tl], dtype=bool) if fs else np.zeros(n + 1, bool)
+    return ClosedLoopResult(
+        plan.t, np.asarray(plan.ref), Xa[ix].copy(), np.asarray(cnt, dtype=np.int64),
+        np.asarray(volt), Y[io.index(plant.current_output)],
+        Y[io.index(plant.velocity_output)], applied=np.asarray(appl), contact_force=force,
+        mode=np.array([m.value for m in mode]), events=tuple(events),
+        load=np.asarray(plan.load), driver_fault=pin)

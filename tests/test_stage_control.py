@@ -49,8 +49,8 @@ def test_one_mm_step_saturates_and_settles_plausibly(step, smooth):
     assert step.voltage.max() == 24.0                          # effort saturates (Fig. 3a)
     sat = step.t[step.voltage >= 24.0]
     assert sat[0] <= 2e-3 and 0.03 < sat[-1] < 0.15             # leaves saturation ~0.1 s
-    assert 5.0 < m.overshoot < 30.0                             # paper: 16.25 %
-    assert 0.1 < m.settling_time < 0.4                          # paper: 0.24 s
+    assert 0.05 < m.overshoot < 0.30                            # paper: 16.25 %
+    assert 0.1 < m.settling < 0.4                               # paper: 0.24 s
     assert 8e-3 < m.peak_velocity < 13e-3                       # paper: 11 mm/s
     assert abs(m.steady_state_error) < 10e-6                    # near zero
     assert step.counts.dtype == np.int64
@@ -84,9 +84,10 @@ def test_wall_during_a_sine_raises_the_error_until_it_is_removed():
 def test_runner_argument_errors(smooth):
     with pytest.raises(StageSignalError, match="one value per tick"):
         run_closed_loop(smooth, np.zeros(5), 0.1, PDController(kp=1.0))
-    with pytest.raises(StageSignalError, match="built without one"):
-        run_closed_loop(smooth, 0.0, 0.1, PDController(kp=1.0),
-                        obstruction=Obstruction(wall=Wall(position=0.0)))
+    # a wall on a model built without one: the runner adds the contact (compiled once)
+    r = run_closed_loop(smooth, 1e-3, 0.1, PDController(kp=PAPER_K),
+                        obstruction=Obstruction(wall=Wall(position=0.2e-3)))
+    assert r.position.max() < 0.2e-3 + 0.2e-3 and r.contact_force.max() > 0   # no wall: 1 mm
 
 
 # ----------------------------------------------------------- compiled default vs Python stepper

@@ -66,8 +66,15 @@ class Controller(Protocol):
         Output saturation [V] (the supply voltage).
     """
 
-    dt: float
-    v_max: float
+    @property
+    def dt(self) -> float:
+        """Sample time [s] (a read-only attribute: frozen dataclasses conform)."""
+        ...
+
+    @property
+    def v_max(self) -> float:
+        """Output saturation [V]."""
+        ...
 
     def init(self) -> Any:
         """The state before the first sample."""

@@ -89,7 +89,10 @@ class Verdict:
 class Supervisor(Protocol):
     """A twin supervisor with explicit state, stepped at the control rate."""
 
-    dt: float
+    @property
+    def dt(self) -> float:
+        """Sample time [s] (a read-only attribute: frozen dataclasses conform)."""
+        ...
 
     def init(self) -> Any:
         """The state before the first tick."""
