@@ -11,8 +11,9 @@ Examples
 --------
 >>> from stages import CALIBRATED, build_stage, PDController, run_closed_loop
 >>> res = run_closed_loop(build_stage(CALIBRATED), 1e-3, 0.5, PDController.stiff())
->>> round(float(res.position[-1]) * 1e3, 2)             # [mm]
-1.0
+>>> err = 1e-3 - float(res.position[-1])   # the PD holds 1.84 V of Coulomb friction: 18 um
+>>> bool(0 < err < 25e-6)
+True
 """
 
 from .control import (PAPER_K, Controller, FeedforwardPD, Homing, Measurement, ModeSwitch,
