@@ -12,7 +12,8 @@ None of them needs a code change: they are inputs and parameters of the compiled
   ``ramp`` is C1 (it is ``d - delta/2`` once in contact), ``sigma`` is a C1 smooth step from 0
   to 1, so the force is exactly zero off the wall, continuous at first touch (no impulsive
   damper force) and its Jacobian bounded, which fixed-step RK4 and the stiff solvers both need;
-  the damper only dissipates (``F_d v = c sigma v**2 >= 0``). The wall is gated by the input
+  the damper only dissipates (``F_d v = c sigma v**2 >= 0``). It is a Kelvin-Voigt contact:
+  while the carriage leaves the wall the damper may pull briefly (a negative contact force). The wall is gated by the input
   ``"wall.active"`` (0: absent, 1: present), which :func:`stages.sim.run_closed_loop` drives
   from ``t_on`` / ``t_off``; position, stiffness, damping and smoothing length are parameters of
   the compiled model, and the output ``"wall.force"`` is the contact force [N].

@@ -126,7 +126,9 @@ class ClosedLoopResult:
     velocity : ndarray
         Carriage velocity [m/s] at the tick.
     contact_force : ndarray
-        Force of the wall on the carriage [N] (0 without a wall or off it).
+        Push of the wall on the carriage [N], positive away from the wall whichever its side
+        (0 without a wall or off it; briefly negative when the contact's damper pulls on a
+        carriage leaving the wall).
     mode : ndarray of str
         Controller mode at the tick (``"stiff"``, ``"soft"``, ``"stop"``).
     events : tuple of SupervisorEvent

@@ -455,7 +455,8 @@ def _result(plan: _Plan, segments: list[tuple[int, StageModel, StageParams]], X:
         if k1 > k0:
             Y[:, k0:k1] = BoundModel(sysm, mk.parameter_values(pk)).outputs_batch(
                 Xa[:, k0:k1], U[:, k0:k1])
-    force = Y[io.index("wall.force")] if "wall.force" in io else np.zeros(n + 1)
+    side = plan.wall.side if plan.wall is not None else 1
+    force = side * Y[io.index("wall.force")] if "wall.force" in io else np.zeros(n + 1)
     tl = plan.t.tolist()
     pin = np.array([fs.driver_fault(tk) for tk in tl], dtype=bool) if fs else np.zeros(n + 1, bool)
     return ClosedLoopResult(

@@ -6,7 +6,9 @@ A small state machine with explicit state (:class:`HomingState`):
    where the carriage started, with the voltage limited to ``seek_voltage`` (so it pushes a
    hard stop gently). With ``use_index`` the first crossing of an encoder index (a multiple of
    ``counts_per_rev`` counts, the once-per-revolution Z pulse) is home; otherwise a **hard
-   stop** is home: the counts have not changed for ``stall_time`` while seeking.
+   stop** is home: the carriage has moved less than ``stall_distance`` (default a fifth of
+   what the set-point moves in ``stall_time``) for ``stall_time`` while seeking (a carriage
+   pressed on a stiff stop still creeps by micrometres as the contact loads up).
 2. ``BACKOFF``: the home position (the counts there) becomes the zero; the PD moves the
    carriage ``backoff`` away from it (opposite to ``direction``) and holds.
 
@@ -47,9 +49,9 @@ class HomingState(NamedTuple):
     t_start, x_start : float or None
         Time [s] and position [m] where the seek started.
     last_counts : int or None
-        The counts at the last change.
-    t_change : float
-        Time of the last change of the counts [s].
+        The counts at the previous tick.
+    x_ref, t_ref : float
+        Position [m] and time [s] of the last move by more than the stall distance.
     zero : float or None
         The home position in the counter's frame [m] (set once homed).
     pd : PDState
@@ -60,7 +62,8 @@ class HomingState(NamedTuple):
     t_start: float | None = None
     x_start: float | None = None
     last_counts: int | None = None
-    t_change: float = 0.0
+    x_ref: float = 0.0
+    t_ref: float = 0.0
     zero: float | None = None
     pd: PDState = PDState()
 
@@ -79,7 +82,10 @@ class Homing:
         Voltage limit while seeking [V] (default 8 V: enough to break the calibrated friction
         away, 1/3 of the supply against the stop).
     stall_time : float
-        No count change for this long means the stop is reached [s] (default 50 ms).
+        Moving less than ``stall_distance`` for this long means the stop is reached [s]
+        (default 50 ms).
+    stall_distance : float, optional
+        [m]; default ``0.2 * speed * stall_time``.
     use_index : bool
         Home on the index pulse instead of a hard stop.
     counts_per_rev : int
@@ -96,6 +102,7 @@ class Homing:
     speed: float = 0.5e-3
     seek_voltage: float = 8.0
     stall_time: float = 0.05
+    stall_distance: float | None = None
     use_index: bool = False
     counts_per_rev: int = 2000
     backoff: float = 0.2e-3
@@ -113,6 +120,10 @@ class Homing:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise StageSignalError(f"Homing: {role} must be a positive number [{unit}], "
                                        f"got {v!r}")
+        if self.stall_distance is not None and not (math.isfinite(self.stall_distance)
+                                                    and self.stall_distance > 0):
+            raise StageSignalError(f"Homing: stall_distance must be a positive number [m], got "
+                                   f"{self.stall_distance!r}")
         if not (math.isfinite(self.backoff) and self.backoff >= 0):
             raise StageSignalError(f"Homing: backoff must be >= 0 [m], got {self.backoff!r}")
         if isinstance(self.counts_per_rev, bool) or not isinstance(self.counts_per_rev, int) \
@@ -144,24 +155,27 @@ class Homing:
         """One tick of the sequence: the voltage [V] and the new state."""
         c, x = measurement.counts, measurement.position
         if state.phase == "seek":
-            t0 = t if state.t_start is None else state.t_start
-            x0 = x if state.x_start is None else state.x_start
+            first = state.t_start is None
+            t0 = t if first else state.t_start
+            x0 = x if first else state.x_start
             last = c if state.last_counts is None else state.last_counts
-            t_change = t if (state.last_counts is None or c != last) else state.t_change
-            home = False
+            tol = (0.2 * self.speed * self.stall_time if self.stall_distance is None
+                   else self.stall_distance)
+            x_ref, t_ref = (x, t) if first or abs(x - state.x_ref) > tol else (
+                state.x_ref, state.t_ref)
+            home, zero = False, 0.0
             if self.use_index:
-                home = state.last_counts is not None and (
-                    c // self.counts_per_rev != last // self.counts_per_rev)
-                if home:       # the index edge between last and c
+                home = c // self.counts_per_rev != last // self.counts_per_rev
+                if home:       # the index edge between the previous and this reading
                     zc = max(c, last) // self.counts_per_rev * self.counts_per_rev
                     zero = x * zc / c if c else 0.0
-            elif t - t_change >= self.stall_time - 1e-12:
+            elif t - t_ref >= self.stall_time - 1e-12:
                 home, zero = True, x
             if not home:
-                target = x0 + self.direction * self.speed * (t - t0)
+                target = x0 + self.direction * self.speed * (t - t0)  # type: ignore[operator]
                 u, pd = self._pd(self.seek_voltage).step(state.pd, t, measurement, target)
-                return u, HomingState("seek", t0, x0, c, t_change, None, pd)
-            state = HomingState("backoff", t0, x0, c, t, zero, PDState())
+                return u, HomingState("seek", t0, x0, c, x_ref, t_ref, None, pd)
+            state = HomingState("backoff", t0, x0, c, x, t, zero, PDState())
         assert state.zero is not None
         target = state.zero - self.direction * self.backoff
         u, pd = self._pd(self.v_max).step(state.pd, t, measurement, target)
