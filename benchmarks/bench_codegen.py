@@ -40,7 +40,7 @@ from bondgraph import Method, Stepper, numeric_functions, simulate  # noqa: E402
 from bondgraph.numeric import BoundModel  # noqa: E402
 from bondgraph.codegen import emit_c  # noqa: E402
 from bondgraph.codegen.backends import Backend, make_backend  # noqa: E402
-from bondgraph.codegen.closed_loop import PDController, compile_closed_loop  # noqa: E402
+from bondgraph.codegen.closed_loop import DiscretePD, compile_closed_loop  # noqa: E402
 from _common import median_time  # noqa: E402
 
 from bondgraph.library import mass_spring_damper_chain, motor_gear_screw_carriage  # noqa: E402
@@ -193,7 +193,7 @@ def sweep_reference(seconds: float) -> np.ndarray:
     return 0.003 * np.sin(2 * np.pi * np.cumsum(f) * DT)
 
 
-def python_controller_compiled(tk: Any, ref: np.ndarray, pd: PDController) -> list[float]:
+def python_controller_compiled(tk: Any, ref: np.ndarray, pd: DiscretePD) -> list[float]:
     """The PD loop in Python; the twin is the compiled ticker advanced in place, its tick
     returning the encoder position (``measure="encoder.s"``)."""
     tk.set_state([0.0, 0.0, 0.0])
@@ -221,7 +221,7 @@ def python_controller_compiled(tk: Any, ref: np.ndarray, pd: PDController) -> li
 
 
 def python_controller(step: Callable[[list[float], list[float]], list[float]], ref: np.ndarray,
-                      pd: PDController) -> list[float]:
+                      pd: DiscretePD) -> list[float]:
     x = [0.0, 0.0, 0.0]
     lo, hi = pd.limits
     pending = eprev = 0.0
@@ -242,7 +242,7 @@ def bench_sweep(rep: int, quick: bool, cache: str, sub: int) -> dict[str, float]
     s = stage_model()
     seconds = 25.0
     ref = sweep_reference(seconds)
-    pd = PDController(kp=5e4, kd=200.0, u_max=24.0, counts_per_unit=COUNTS)
+    pd = DiscretePD(kp=5e4, kd=200.0, u_max=24.0, counts_per_unit=COUNTS)
     tk = make_backend(s, Backend.C, cache=cache).ticker(DT, substeps=sub, measure="encoder.s")
     loop = compile_closed_loop(s, actuator="V", position="encoder.s", substeps=sub, cache=cache)
     r_py = max(rep // 3, 1)

@@ -56,7 +56,7 @@ def run_default(stage, duration: float, backend: Backend = Backend.C) -> float: 
 
 
 def run_whole_loop_c(stage, duration: float) -> float:  # type: ignore[no-untyped-def]
-    from bondgraph.codegen import PDController as CPD
+    from bondgraph.codegen import DiscretePD as CPD
     from bondgraph.codegen import compile_closed_loop
     loop = compile_closed_loop(stage.system, actuator=stage.voltage_input,
                                position=stage.position_state, substeps=8)

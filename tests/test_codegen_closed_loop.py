@@ -9,7 +9,7 @@ import pytest
 
 from bondgraph import Method, ModelError, Stepper, SimulationError
 from bondgraph.codegen.cffi_build import compiler_available
-from bondgraph.codegen.closed_loop import PDController, compile_closed_loop
+from bondgraph.codegen.closed_loop import DiscretePD, compile_closed_loop
 
 from test_codegen_backends import stage_model
 
@@ -56,7 +56,7 @@ def setup(tmp_path_factory):  # type: ignore[no-untyped-def]
 @pytest.mark.parametrize("delay", [True, False])
 def test_compiled_loop_matches_python_loop(setup, delay) -> None:  # type: ignore[no-untyped-def]
     s, loop, ref = setup
-    pd = PDController(kp=5e4, kd=200.0, u_max=24.0, counts_per_unit=COUNTS, delay=delay)
+    pd = DiscretePD(kp=5e4, kd=200.0, u_max=24.0, counts_per_unit=COUNTS, delay=delay)
     res = loop.run(ref, pd, dt=DT)
     pos, cmd, meas = python_loop(s, ref, pd, 8, delay=delay)
     np.testing.assert_allclose(res.position, pos, rtol=0, atol=1e-9 * np.max(np.abs(pos)))
@@ -71,18 +71,18 @@ def test_compiled_loop_matches_python_loop(setup, delay) -> None:  # type: ignor
 
 def test_run_many_equals_single_runs(setup) -> None:  # type: ignore[no-untyped-def]
     s, loop, ref = setup
-    pd = PDController(kp=5e4, kd=200.0, u_max=24.0, counts_per_unit=COUNTS)
+    pd = DiscretePD(kp=5e4, kd=200.0, u_max=24.0, counts_per_unit=COUNTS)
     kp = np.array([2e4, 5e4, 1e5])
     P = np.tile(s.parameter_vector(), (3, 1))
     P[:, s.parameter_index("carriage.m")] = [1.0, 1.37, 2.0]
     many = loop.run_many(ref, pd, dt=DT, kp=kp, p=P, record=True)
     for r in range(3):
-        one = loop.run(ref, PDController(kp=kp[r], kd=200.0, u_max=24.0, counts_per_unit=COUNTS),
+        one = loop.run(ref, DiscretePD(kp=kp[r], kd=200.0, u_max=24.0, counts_per_unit=COUNTS),
                        dt=DT, p=P[r])
         np.testing.assert_array_equal(many.position[r], one.position)
         np.testing.assert_allclose(many.rms_error[r],
                                    np.sqrt(np.mean((ref - one.position[:-1]) ** 2)), rtol=1e-12)
-        pos, _, _ = python_loop(s, ref, PDController(kp=kp[r], kd=200.0, u_max=24.0,
+        pos, _, _ = python_loop(s, ref, DiscretePD(kp=kp[r], kd=200.0, u_max=24.0,
                                                      counts_per_unit=COUNTS), 8,
                                 p={"carriage.m": P[r, s.parameter_index("carriage.m")]})
         np.testing.assert_allclose(many.position[r], pos, atol=1e-9 * np.max(np.abs(pos)))
@@ -93,6 +93,6 @@ def test_bad_arguments_are_reported(setup) -> None:  # type: ignore[no-untyped-d
     with pytest.raises(ModelError, match="'nope' is neither a state nor an output"):
         compile_closed_loop(s, actuator="V", position="nope")
     with pytest.raises(SimulationError, match="u_min .* must be below u_max"):
-        PDController(kp=1.0, kd=0.0, u_max=-1.0)
+        DiscretePD(kp=1.0, kd=0.0, u_max=-1.0)
     with pytest.raises(SimulationError, match="counts_per_unit must be >= 0"):
-        PDController(kp=1.0, kd=0.0, u_max=1.0, counts_per_unit=-2.0)
+        DiscretePD(kp=1.0, kd=0.0, u_max=1.0, counts_per_unit=-2.0)

@@ -1,4 +1,10 @@
-"""A whole sampled control loop in compiled code: discrete PD, saturation, quantisation, delay.
+"""A whole sampled control loop in compiled code: a generic discrete PD law around any plant.
+
+This is the generic layer: a fixed-step plant of :mod:`bondgraph` with a discrete law given as
+a value (:class:`DiscretePD`: gains, limits, quantisation, delay), nothing of any particular
+machine. Application controllers with explicit state run in Python around a compiled plant
+ticker (:class:`~bondgraph.codegen.calls.CTicker`); this loop is the reference for what a loop
+entirely in C costs, and the engine of large gain sweeps.
 
 For studies that need thousands of closed-loop runs (Monte Carlo over parameters, gain sweeps),
 :func:`compile_closed_loop` generates one C function that runs, for each controller tick
@@ -18,9 +24,14 @@ measured position are arguments. ``bondgraph`` knows no stage; :mod:`stages` sup
 
 Examples
 --------
->>> loop = compile_closed_loop(system, actuator="V", position="encoder.s", substeps=10)  # doctest: +SKIP
->>> pd = PDController(kp=2000.0, kd=20.0, u_max=24.0, counts_per_unit=1e5)             # doctest: +SKIP
->>> res = loop.run(reference, pd, dt=1e-3)                                                # doctest: +SKIP
+>>> law = DiscretePD(kp=2000.0, kd=20.0, u_max=24.0, counts_per_unit=1e5)
+>>> law.limits
+(-24.0, 24.0)
+
+A compiled loop (needs a C compiler; see ``tests/test_codegen_closed_loop.py``)::
+
+    loop = compile_closed_loop(system, actuator="V", position="encoder.s", substeps=10)
+    res = loop.run(reference, law, dt=1e-3)
 """
 
 from __future__ import annotations
@@ -42,13 +53,14 @@ from .csteps import METHOD_CODES
 if TYPE_CHECKING:  # pragma: no cover
     from ..odesystem import ODESystem
 
-__all__ = ["PDController", "ClosedLoop", "ClosedLoopResult", "ManyRunsResult",
-           "compile_closed_loop"]
+__all__ = ["DiscretePD", "ClosedLoop", "CompiledLoopRun", "ManyRunsResult", "compile_closed_loop"]
 
 
 @dataclass(frozen=True)
-class PDController:
-    """Discrete PD position controller with saturation, quantised measurement and delay.
+class DiscretePD:
+    """The generic discrete law of the compiled loop: PD with saturation, quantised
+    measurement and delay (a specification the generated C evaluates; not a controller object
+    with state: applications define those).
 
     Parameters
     ----------
@@ -76,13 +88,13 @@ class PDController:
     def __post_init__(self) -> None:
         lo = -self.u_max if self.u_min is None else self.u_min
         if not (np.isfinite(self.kp) and np.isfinite(self.kd)):
-            raise SimulationError(f"PDController: gains must be finite, got kp={self.kp}, "
+            raise SimulationError(f"DiscretePD: gains must be finite, got kp={self.kp}, "
                                   f"kd={self.kd}")
         if not lo < self.u_max:
-            raise SimulationError(f"PDController: u_min ({lo}) must be below u_max "
+            raise SimulationError(f"DiscretePD: u_min ({lo}) must be below u_max "
                                   f"({self.u_max})")
         if not (self.counts_per_unit >= 0 and np.isfinite(self.counts_per_unit)):
-            raise SimulationError("PDController: counts_per_unit must be >= 0 (0: no "
+            raise SimulationError("DiscretePD: counts_per_unit must be >= 0 (0: no "
                                   f"quantisation), got {self.counts_per_unit}")
 
     @property
@@ -92,8 +104,9 @@ class PDController:
 
 
 @dataclass(frozen=True)
-class ClosedLoopResult:
-    """One closed-loop run.
+class CompiledLoopRun:
+    """One run of the compiled loop (the raw arrays; applications wrap them in their own
+    result types).
 
     Attributes
     ----------
@@ -246,15 +259,15 @@ class ClosedLoop:
     def _ptr(self, a: np.ndarray) -> Any:
         return self.module.ffi.from_buffer("double[]", _nz(a))
 
-    def run(self, reference: Any, controller: PDController, *, dt: float, x0: Any = None,
-            p: Any = None, inputs: Mapping[str, float] | None = None) -> ClosedLoopResult:
+    def run(self, reference: Any, controller: DiscretePD, *, dt: float, x0: Any = None,
+            p: Any = None, inputs: Mapping[str, float] | None = None) -> CompiledLoopRun:
         """One run over ``len(reference)`` ticks of ``dt`` [s].
 
         Parameters
         ----------
         reference : array_like, shape (n,)
             Position reference at each tick [position unit].
-        controller : PDController
+        controller : DiscretePD
             Gains, limits, quantisation and delay.
         dt : float
             Controller period [s] (e.g. 1e-3 for 1 kHz).
@@ -286,10 +299,10 @@ class ClosedLoop:
             self._ptr(meas), self._ptr(cmd), self._ptr(stats))
         if st:
             raise SimulationError(f"closed loop of {s.name!r}: {_STATUS.get(st, 'failed')}")
-        return ClosedLoopResult(np.arange(nt + 1) * dt, xlog[:, :s.n_states], pos,
+        return CompiledLoopRun(np.arange(nt + 1) * dt, xlog[:, :s.n_states], pos,
                                 meas[:nt], cmd[:nt])
 
-    def run_many(self, reference: Any, controller: PDController, *, dt: float,
+    def run_many(self, reference: Any, controller: DiscretePD, *, dt: float,
                  kp: Any = None, kd: Any = None, x0: Any = None, p: Any = None,
                  inputs: Mapping[str, float] | None = None, record: bool = False
                  ) -> ManyRunsResult:
