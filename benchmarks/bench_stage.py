@@ -7,6 +7,11 @@ Compared in the same run:
   :class:`stages.control.PDController`, exactly as users call it: its default plant stepper is
   the compiled RK4 ticker of :mod:`bondgraph.codegen` (8 substeps per tick), the controller,
   encoder and bookkeeping in Python;
+* ``minimal Python loop, same ticker``: the floor for any Python controller: the PD inlined in
+  a bare ``for`` loop around the same compiled ticker (no objects, no faults, no bookkeeping);
+  ``run_closed_loop``'s time over it is the price of the controller protocol and the runner;
+* ``run_closed_loop, reference r(t) per tick``: the same with the sweep given as a Python
+  function of time (called at every tick) instead of a :class:`stages.control.Chirp`;
 * ``run_closed_loop, Backend.NUMPY``: the same loop on the pure-Python ``Stepper`` (the fallback
   without a C compiler);
 * ``whole loop in C``: :func:`bondgraph.codegen.compile_closed_loop` (PD, saturation, delay and
@@ -33,6 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bondgraph.codegen import Backend  # noqa: E402
 from stages import CALIBRATED, PDController, run_closed_loop  # noqa: E402
+from stages.control import Chirp  # noqa: E402
 from stages.model import build_stage  # noqa: E402
 from stages.sim import make_plant_stepper  # noqa: E402
 from stages.reproduce import KD_STIFF, SINE_AMPLITUDE  # noqa: E402
@@ -45,13 +51,43 @@ def _reference(duration: float):  # type: ignore[no-untyped-def]
     return lambda t: SINE_AMPLITUDE * np.sin(2 * np.pi * (0.5 * t + 0.5 * k * t ** 2))
 
 
-def run_default(stage, duration: float, backend: Backend = Backend.C) -> float:  # type: ignore[no-untyped-def]
+def run_default(stage, duration: float, backend: Backend = Backend.C,  # type: ignore[no-untyped-def]
+                python_reference: bool = False) -> float:
     ctl = PDController(kp=KP, kd=KD_STIFF, dt=1e-3, v_max=CALIBRATED.V_supply, delay_samples=1)
-    ref = _reference(duration)
+    # the sweep as the library's Chirp (evaluated once on the tick grid) or as a Python function
+    # of time called at every tick
+    ref = _reference(duration) if python_reference else Chirp(SINE_AMPLITUDE, 0.5, 2.0, duration)
     t0 = time.perf_counter()
     res = run_closed_loop(stage, ref, duration, ctl, backend=backend)
     el = time.perf_counter() - t0
     assert np.max(np.abs(res.error)) < 1e-3
+    return el
+
+
+def run_minimal(stage, duration: float) -> float:  # type: ignore[no-untyped-def]
+    """The PD inlined around the compiled ticker: the floor of a loop with Python control."""
+    import math
+    tk = make_plant_stepper(stage, 1e-3, 8, CALIBRATED)
+    n = int(round(duration / 1e-3)) + 1
+    ref = _reference(duration)(np.arange(n) * 1e-3).tolist()
+    cpm = stage.encoder.counts_per_metre
+    tick, unpack, xb = tk.tick, tk.backend.module.ffi.unpack, tk.x
+    t0 = time.perf_counter()
+    x = [0.0, 0.0, 0.0]
+    tk.set_state(x)
+    e_prev, pending, X = None, 0.0, []
+    for k in range(n):
+        c = math.floor(x[2] * cpm + 1e-9)
+        e = ref[k] - c / cpm
+        u = KP * e + (0.0 if e_prev is None else KD_STIFF * (e - e_prev) / 1e-3)
+        e_prev = e
+        u = 24.0 if u > 24.0 else (-24.0 if u < -24.0 else u)
+        tick(pending, 0.0)
+        pending = u
+        x = unpack(xb, 3)
+        X.append(x)
+    el = time.perf_counter() - t0
+    assert np.max(np.abs(np.array(X)[:, 2] - np.array(ref))) < 1e-3
     return el
 
 
@@ -110,6 +146,8 @@ def main(argv: list[str] | None = None) -> int:
                          "sweep length in the table")
     ap.add_argument("--skip-whole-loop", action="store_true",
                     help="leave out the compile_closed_loop reference row")
+    ap.add_argument("--skip-ivp", action="store_true",
+                    help="leave out the (slow) solve_ivp rows")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
     stage = build_stage(CALIBRATED)
@@ -120,13 +158,17 @@ def main(argv: list[str] | None = None) -> int:
     short = min(a.duration, 5.0)
     cases = [(f"run_closed_loop default ({default})", lambda: run_default(stage, a.duration),
               a.duration),
+             ("minimal Python loop, same ticker", lambda: run_minimal(stage, a.duration),
+              a.duration),
+             ("run_closed_loop, reference r(t) per tick",
+              lambda: run_default(stage, a.duration, python_reference=True), a.duration),
              ("run_closed_loop, Backend.NUMPY", lambda: run_default(stage, short, Backend.NUMPY),
               short)]
     if not a.skip_whole_loop:
         run_whole_loop_c(stage, 0.1)
         cases.append(("whole loop in C (reference)", lambda: run_whole_loop_c(stage, a.duration),
                       a.duration))
-    for m in ("RK45", "LSODA", "BDF"):
+    for m in () if a.skip_ivp else ("RK45", "LSODA", "BDF"):
         cases.append((f"solve_ivp {m} per tick",
                       (lambda m=m: run_solve_ivp(stage, a.ivp_duration, m)), a.ivp_duration))
     for name, fn, simulated in cases:
@@ -143,6 +185,9 @@ def main(argv: list[str] | None = None) -> int:
         for r in rows:
             print(f"{r['case']:40s} {r['median_s_for_sweep']:20.3f} {r['x_real_time']:12.1f}")
         base = rows[0]["median_s_for_sweep"]
+        print(f"run_closed_loop over the minimal loop: "
+              f"{base / rows[1]['median_s_for_sweep']:.2f}x; per tick "
+              f"{base / a.duration * 1e3:.2f} us vs {rows[1]['median_s_for_sweep'] / a.duration * 1e3:.2f} us")
         print("default vs solve_ivp per tick: " + ", ".join(
             f"{r['case'].split()[1]} {r['median_s_for_sweep'] / base:.0f}x"
             for r in rows if r["case"].startswith("solve_ivp")))

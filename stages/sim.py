@@ -46,6 +46,7 @@ from typing import Any, Callable, Mapping, Protocol
 import numpy as np
 
 from bondgraph.codegen import Backend, CodegenWarning, compiler_available, make_backend
+from bondgraph.codegen.calls import CTicker
 from bondgraph.numeric import BoundModel
 from bondgraph.stepper import Method, Stepper
 from bondgraph.stickslip import StickSlipStepper
@@ -217,10 +218,14 @@ def _plan(model: StageModel, p: StageParams, reference: Any, n: int, dt: float,
     t = np.arange(n + 1) * dt
     tl = t.tolist()
     ref = _reference(reference, t).tolist()
-    extra = [0.0] * (n + 1) if load is None else [
-        float(load(tk) if callable(load) else load) for tk in tl]
-    P = [(obs.load_at(tk) if obs is not None else 0.0) + extra[k] + faults.load(tk)
-         for k, tk in enumerate(tl)]
+    forces = np.zeros(n + 1)
+    if obs is not None and obs.load is not None:
+        forces += [obs.load_at(tk) for tk in tl]
+    if load is not None:
+        forces += [float(load(tk)) for tk in tl] if callable(load) else float(load)
+    if any(type(f).load is not Fault.load for f in faults.faults):
+        forces += [faults.load(tk) for tk in tl]
+    P: list[float] = forces.tolist()
     if not all(map(math.isfinite, P)):
         raise StageSignalError("run_closed_loop: the load force is NaN or inf at some tick; "
                                "give a finite load [N]")
@@ -357,7 +362,7 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
     n = plan.t.size - 1
     tl, ref, P, gate, epochs = plan.t.tolist(), plan.ref, plan.load, plan.gate, plan.epochs
     segments: list[tuple[int, StageModel, StageParams]] = [(0, plant, p)]
-    step = factory(plant, dt, substeps, p).step_list
+    changes = set(epochs) | ({plan.k_wall} if plan.k_wall is not None else set())
     cpm = plant.encoder.counts_per_metre
     eps, floor = _EDGE_EPS, math.floor
     ctl = controller.step
@@ -367,6 +372,8 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
                                    type(f).counter_frozen is not Fault.counter_frozen
                                    for f in fs.faults) else None
     x = plant.initial_state(x0).tolist()
+    step, tick, unpack, xb = _stepper(factory(plant, dt, substeps, p), x)
+    nx = len(x)
     u = [0.0] * len(names)
     state = controller.init()
     sup_step = supervisor.step if supervisor is not None else None
@@ -382,10 +389,10 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
     a = 0.0
     new = Measurement
     for k in range(n + 1):
-        if k in epochs or k == plan.k_wall:
+        if k in changes:
             plant, p = _epoch(plant, p, epochs.get(k, p), k == plan.k_wall, x[ix])
             segments.append((k, plant, p))
-            step = factory(plant, dt, substeps, p).step_list
+            step, tick, unpack, xb = _stepper(factory(plant, dt, substeps, p), x)
         xp = x[ix]
         if not -1e30 < xp < 1e30:
             raise StageSimulationError(f"run_closed_loop: the state became non-finite at t = "
@@ -415,9 +422,23 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
         u[ip] = P[k]
         if gate is not None:
             u[iw] = gate[k]                    # type: ignore[index]
-        x = step(x, u)
+        if tick is not None:                   # the compiled ticker, called directly
+            tick(*u)
+            x = unpack(xb, nx)
+        else:
+            x = step(x, u)
         X.append(x)
     return _result(plan, segments, X, cnt, volt, appl, mode, events, fs, ix)
+
+
+def _stepper(stepper: PlantStepper, x: list[float]) -> tuple[Any, Any, Any, Any]:
+    """``(step_list, tick, unpack, state buffer)``: a compiled ticker is driven through its
+    ``tick`` on its own state buffer (loaded with ``x``), saving a copy and a Python frame per
+    tick; any other stepper through ``step_list``."""
+    if isinstance(stepper, CTicker):
+        stepper.set_state(x)
+        return stepper.step_list, stepper.tick, stepper.backend.module.ffi.unpack, stepper.x
+    return stepper.step_list, None, None, None
 
 
 def _epoch(plant: StageModel, p: StageParams, new_p: StageParams, place_wall: bool,

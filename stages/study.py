@@ -2,18 +2,23 @@
 
 The case designs are :mod:`bondgraph.batch`'s (:func:`~bondgraph.batch.grid`,
 :func:`~bondgraph.batch.monte_carlo`); a varied name is either a field of
-:class:`~stages.params.StageParams` (``"R"``, ``"b_pos"``, ``"m"`` ...) or of the
-:class:`~stages.control.PDController` (``"kp"``, ``"kd"``). Each case is one
+:class:`~stages.params.StageParams` (``"R"``, ``"b_pos"``, ``"m"`` ...) or a numeric field of
+the controller (any frozen-dataclass controller of :mod:`stages.control`: ``"kp"``, ``"kd"`` of
+a :class:`~stages.control.PDController`, ``"ki"`` of a PID ...). Each case is one
 :func:`~stages.sim.run_closed_loop` (compiled plant by default), run here or on any
 ``concurrent.futures.Executor`` (a process pool, a dask ``Client.get_executor()``), with a
 progress bar; the results are arrays with named axes.
 
 Examples
 --------
->>> from bondgraph.batch import grid                                         # doctest: +SKIP
->>> study = closed_loop_study(build_stage(), grid({"kp": [5e4, 1e5]}), 1e-3, 0.5,
-...                           PDController(kp=1e5, kd=3800))                 # doctest: +SKIP
->>> study.metric("max_abs_error").sel(kp=1e5).data                           # doctest: +SKIP
+>>> from bondgraph.batch import grid
+>>> from stages import build_stage
+>>> from stages.control import PDController
+>>> study = closed_loop_study(build_stage(), grid({"kp": [5e4, 1e5]}), 1e-3, 0.2,
+...                           PDController.stiff(), progress=False)
+>>> err = study.metric("max_abs_error").data          # the step itself: 1 mm at t = 0
+>>> [round(float(e) * 1e3, 3) for e in err]
+[1.0, 1.0]
 """
 
 from __future__ import annotations
@@ -28,7 +33,7 @@ from tqdm.auto import tqdm
 
 from bondgraph.batch import Cases, NamedArray
 
-from .control import PDController
+from .control import Controller
 from .errors import StageParameterError
 from .model import StageModel
 from .params import StageParams
@@ -36,9 +41,18 @@ from .sim import ClosedLoopResult, run_closed_loop
 
 __all__ = ["SIGNALS", "METRICS", "ClosedLoopStudy", "closed_loop_study"]
 
-SIGNALS = ("position", "reference", "voltage", "current", "velocity")
+SIGNALS = ("position", "reference", "voltage", "current", "velocity", "applied",
+           "contact_force")
 METRICS = ("max_abs_error", "rms_error", "max_abs_voltage", "final_error")
-_CONTROLLER_FIELDS = ("kp", "kd", "v_max", "delay_samples")
+
+
+def _controller_fields(controller: Any) -> tuple[str, ...]:
+    """The numeric fields of a dataclass controller (the ones a design may vary)."""
+    if not dataclasses.is_dataclass(controller):
+        return ()
+    return tuple(f.name for f in dataclasses.fields(controller)
+                 if f.init and isinstance(getattr(controller, f.name), (int, float))
+                 and not isinstance(getattr(controller, f.name), bool))
 
 
 @dataclass(frozen=True)
@@ -68,18 +82,20 @@ class ClosedLoopStudy:
         return self.trajectories.sel({"signal": name})
 
 
-def _split(case: dict[str, float], params: StageParams, controller: PDController
-           ) -> tuple[StageParams, PDController]:
-    ctl: dict[str, Any] = {k: v for k, v in case.items() if k in _CONTROLLER_FIELDS}
-    plant = {k: v for k, v in case.items() if k not in _CONTROLLER_FIELDS}
-    if "delay_samples" in ctl:
-        ctl["delay_samples"] = int(round(ctl["delay_samples"]))
+def _split(case: dict[str, float], params: StageParams, controller: Controller
+           ) -> tuple[StageParams, Controller]:
+    fields = _controller_fields(controller)
+    ctl: dict[str, Any] = {k: v for k, v in case.items() if k in fields}
+    plant = {k: v for k, v in case.items() if k not in fields}
+    for k in ctl:
+        if isinstance(getattr(controller, k), int):   # delay_samples, counts
+            ctl[k] = int(round(ctl[k]))
     p = params.with_values(plant, name=f"{params.name}+study") if plant else params
-    return p, dataclasses.replace(controller, **ctl) if ctl else controller
+    return p, dataclasses.replace(controller, **ctl) if ctl else controller  # type: ignore
 
 
 def _run_case(model: StageModel, case: dict[str, float], params: StageParams,
-              controller: PDController, reference: Any, duration: float,
+              controller: Controller, reference: Any, duration: float,
               kw: dict[str, Any]) -> ClosedLoopResult:
     p, c = _split(case, params, controller)
     return run_closed_loop(model, reference, duration, c, params=p, **kw)
@@ -92,7 +108,7 @@ def _metrics(r: ClosedLoopResult) -> list[float]:
 
 
 def closed_loop_study(model: StageModel, cases: Cases, reference: Any, duration: float,
-                      controller: PDController, *, params: StageParams | None = None,
+                      controller: Controller, *, params: StageParams | None = None,
                       executor: Executor | None = None, workers: int | None = None,
                       progress: bool = True, **run_kw: Any) -> ClosedLoopStudy:
     """Run :func:`~stages.sim.run_closed_loop` for every case of a design.
@@ -108,8 +124,8 @@ def closed_loop_study(model: StageModel, cases: Cases, reference: Any, duration:
         Reference position [m] (a module-level function or an array when a process pool runs).
     duration : float
         Length of each run [s].
-    controller : PDController
-        The base controller; varied controller fields replace its values.
+    controller : Controller
+        The base controller (a frozen dataclass); varied controller fields replace its values.
     params : StageParams, optional
         The base parameter set; default the model's.
     executor : concurrent.futures.Executor, optional
@@ -117,7 +133,8 @@ def closed_loop_study(model: StageModel, cases: Cases, reference: Any, duration:
     progress : bool
         Show a progress bar.
     **run_kw
-        Passed to :func:`~stages.sim.run_closed_loop` (``substeps``, ``obstruction``, ``load``).
+        Passed to :func:`~stages.sim.run_closed_loop` (``substeps``, ``obstruction``, ``load``,
+        ``faults`` ...).
 
     Returns
     -------
@@ -130,7 +147,7 @@ def closed_loop_study(model: StageModel, cases: Cases, reference: Any, duration:
             _split(cases.case(0), base, controller)
         except StageParameterError as exc:
             raise StageParameterError(f"closed_loop_study: {exc} (or a controller field: "
-                                      f"{', '.join(_CONTROLLER_FIELDS)})") from None
+                                      f"{', '.join(_controller_fields(controller))})") from None
     results: list[ClosedLoopResult | None] = [None] * n
     own = None
     if executor is None and workers:

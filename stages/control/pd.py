@@ -193,7 +193,10 @@ class PDController:
         prev = state.previous_error
         u = self.kp * e + self.kd * (0.0 if prev is None else (e - prev) / self.dt)
         u = min(max(u, -self.v_max), self.v_max)
-        if not self.delay_samples:
+        d = self.delay_samples
+        if d == 1:                           # the usual case: no tuple arithmetic
+            return state.pending[0], PDState(e, (u,))
+        if not d:
             return u, PDState(e, state.pending)
         line = state.pending + (u,)
         return line[0], PDState(e, line[1:])
