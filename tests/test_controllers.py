@@ -197,3 +197,23 @@ def test_every_controller_follows_the_protocol() -> None:
 def test_bad_controllers(make, match) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(StageSignalError, match=match):
         make()
+
+
+def test_homing_zeroes_at_the_index_edge_by_hand() -> None:
+    from stages.control import Homing
+    cpm = 2.1e7
+    h = Homing(direction=1, use_index=True, counts_per_rev=2000, backoff=0.0)
+    s = h.init()
+    for k, c in enumerate((1997, 1998, 1999, 2001)):
+        u, s = h.step(s, k * 1e-3, Measurement(k * 1e-3, c, c / cpm), 0.0)
+    assert h.homed(s) and s.zero == pytest.approx(2000 / cpm, rel=1e-12)
+    assert h.homed_position(s, Measurement(0.0, 2100, 2100 / cpm)) == pytest.approx(100 / cpm)
+    # before: a seek at a limited voltage, towards +
+    s0 = h.init()
+    u, s0 = h.step(s0, 0.0, Measurement(0.0, 0, 0.0), 0.0)
+    u, s0 = h.step(s0, 0.5, Measurement(0.5, 0, 0.0), 0.0)      # set-point 0.25 mm ahead
+    assert u == h.seek_voltage and not h.homed(s0)
+    with pytest.raises(StageSignalError, match=r"Homing.homed_position: not homed yet"):
+        h.homed_position(s0, Measurement(0.0, 0, 0.0))
+    with pytest.raises(StageSignalError, match=r"Homing: direction must be \+1 or -1"):
+        Homing(direction=0)
