@@ -26,9 +26,11 @@ import numpy as np
 
 from .errors import StageParameterError
 
-__all__ = ["Encoder"]
+__all__ = ["Encoder", "EDGE_EPS"]
 
-_EDGE_EPS = 1e-9  # counts: absorbs round-off when a position sits exactly on an edge
+#: [counts] added before the floor: absorbs round-off when a position sits exactly on an edge.
+EDGE_EPS = 1e-9
+_EDGE_EPS = EDGE_EPS
 
 
 @dataclass(frozen=True)

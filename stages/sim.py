@@ -53,7 +53,7 @@ from bondgraph.stickslip import StickSlipStepper
 
 from .control import Controller, Measurement, ModeSwitch
 from .control.references import Reference
-from .encoder import _EDGE_EPS
+from .encoder import EDGE_EPS
 from .errors import StageSignalError, StageSimulationError
 from .faults import Fault, FaultSet, as_fault_set
 from .model import FrictionModel, StageModel, _compile, build_stage
@@ -364,7 +364,7 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
     segments: list[tuple[int, StageModel, StageParams]] = [(0, plant, p)]
     changes = set(epochs) | ({plan.k_wall} if plan.k_wall is not None else set())
     cpm = plant.encoder.counts_per_metre
-    eps, floor = _EDGE_EPS, math.floor
+    eps, floor = EDGE_EPS, math.floor
     ctl = controller.step
     vs = float(p.V_supply)
     fvolt = fs.voltage if any(type(f).voltage is not Fault.voltage for f in fs.faults) else None
@@ -375,6 +375,7 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
     step, tick, unpack, xb = _stepper(factory(plant, dt, substeps, p), x)
     nx = len(x)
     u = [0.0] * len(names)
+    plain = gate is None and (iv, ip) == (0, 1) and len(names) == 2
     state = controller.init()
     sup_step = supervisor.step if supervisor is not None else None
     sup_state = supervisor.init() if supervisor is not None else None
@@ -418,15 +419,19 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
         appl[k] = a
         if k == n:
             break
-        u[iv] = a
-        u[ip] = P[k]
-        if gate is not None:
-            u[iw] = gate[k]                    # type: ignore[index]
-        if tick is not None:                   # the compiled ticker, called directly
-            tick(*u)
+        if plain and tick is not None:         # the compiled ticker, inputs (V, P)
+            tick(a, P[k])
             x = unpack(xb, nx)
         else:
-            x = step(x, u)
+            u[iv] = a
+            u[ip] = P[k]
+            if gate is not None:
+                u[iw] = gate[k]                # type: ignore[index]
+            if tick is not None:
+                tick(*u)
+                x = unpack(xb, nx)
+            else:
+                x = step(x, u)
         X.append(x)
     return _result(plan, segments, X, cnt, volt, appl, mode, events, fs, ix)
 
