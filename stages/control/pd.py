@@ -194,7 +194,7 @@ class PDController:
         u = self.kp * e + self.kd * (0.0 if prev is None else (e - prev) / self.dt)
         u = min(max(u, -self.v_max), self.v_max)
         d = self.delay_samples
-        if d == 1:                           # the usual case: no tuple arithmetic
+        if d == 1 and state.pending:         # the usual case: no tuple arithmetic
             return state.pending[0], PDState(e, (u,))
         if not d:
             return u, PDState(e, state.pending)
