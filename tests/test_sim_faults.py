@@ -265,3 +265,16 @@ def test_plot_shows_modes_and_events(stage) -> None:  # type: ignore[no-untyped-
     assert len(axes) == 5 and len(axes[0].patches) >= 1       # the soft span is shaded
     import matplotlib.pyplot as plt
     plt.close("all")
+
+
+def test_feedforward_and_pid_beat_the_pd_on_the_slow_sine(stage) -> None:  # type: ignore[no-untyped-def]
+    # on the twin itself the inverse model cancels friction, back-EMF and inertia: what is left
+    # is the discretisation of the reference derivatives and the one-sample delay
+    ref = Sine(amplitude=1e-3, frequency=0.5)
+    errs = {}
+    for name, c in (("pd", PDController.stiff()), ("ff", FeedforwardPD.from_params(CALIBRATED)),
+                    ("pid", __import__("stages").PIDController(kp=1e5, ki=1e6, kd=3800.0))):
+        r = run_closed_loop(stage, ref, 2.5, c)
+        errs[name] = np.abs(r.error[r.t > 1.0]).max()
+    assert errs["ff"] < errs["pd"] / 20
+    assert errs["pid"] < errs["pd"]
