@@ -2,10 +2,17 @@
 
 The law, for a relative velocity ``v`` [m/s or rad/s] of the two rubbing surfaces, is
 
-    F(v) = sign(v) * (Fc + (Fs - Fc) * exp(-(|v| / vs)**d)) + b * v
+    F(v) = sign(v) * (Fc + (Fs - Fc) * g(|v| / vs)) + b * v
 
-with ``(Fc, Fs, vs, d, b)`` taken from :attr:`FrictionLaw.positive` for ``v > 0`` and from
-:attr:`FrictionLaw.negative` for ``v < 0``. ``F`` is the force (torque) the friction *absorbs*, i.e.
+with ``(Fc, Fs, vs, b)`` taken from :attr:`FrictionLaw.positive` for ``v > 0`` and from
+:attr:`FrictionLaw.negative` for ``v < 0``, and the decay ``g`` chosen by the branch's
+:class:`FrictionShape`:
+
+* ``STRIBECK``: ``g(s) = exp(-s**d)`` (exponent ``d``), the classic Stribeck dip;
+* ``BAND``: ``g(s) = max(1 - s, 0)``, a linear decay that ends at ``|v| = vs``. With
+  ``Fs = Fc + b * vs`` (:meth:`FrictionBranch.flat_band`) the force is exactly flat, ``Fs``, for
+  ``|v| < vs`` and ``Fc + b |v|`` (linear, viscous) beyond: ``F = sign(v) max(Fs, Fc + b |v|)``,
+  the shape of a friction curve with a static band (the stage paper's Fig. 2a). ``F`` is the force (torque) the friction *absorbs*, i.e.
 it opposes the motion: ``F * v >= 0``. At rest the friction can hold any force up to the breakaway
 force ``Fs`` of the direction the applied force pushes to.
 
@@ -33,6 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any, Mapping
 
 import numpy as np
@@ -40,10 +48,22 @@ import sympy
 
 from .errors import ParameterError
 
-__all__ = ["FrictionBranch", "FrictionLaw", "FRICTION_ROLES"]
+__all__ = ["FrictionBranch", "FrictionLaw", "FrictionShape", "FRICTION_ROLES"]
 
 #: Parameter roles of one direction and their meaning, in the order of :meth:`FrictionLaw.values`.
 FRICTION_ROLES = ("Fc", "Fs", "vs", "b")
+
+
+class FrictionShape(Enum):
+    """How the friction decays from the breakaway level ``Fs`` to the Coulomb line ``Fc + b v``."""
+
+    STRIBECK = "stribeck"   # g(s) = exp(-s**d): smooth Stribeck dip
+    BAND = "band"           # g(s) = max(1 - s, 0): linear decay over |v| < vs (flat if Fs = Fc + b vs)
+
+
+#: Width of the smooth corner of the BAND shape's ``max(1 - s, 0)`` in the SMOOTH realisation,
+#: as a fraction of the band ``vs`` [-] (``max`` becomes ``(a + sqrt(a^2 + eps^2)) / 2``).
+BAND_CORNER = 0.02
 
 
 def _num(owner: str, role: str, value: Any, *, positive: bool = False) -> float:
@@ -77,7 +97,16 @@ class FrictionBranch:
         Viscous coefficient ``b`` [N*s/m or N*m*s/rad], >= 0.
     exponent : float
         Stribeck shape exponent ``d`` [-], > 0 (2: Gaussian). A structural constant of the model
-        (not a tunable parameter), so the compiled law stays smooth at rest.
+        (not a tunable parameter), so the compiled law stays smooth at rest. Unused by ``BAND``.
+    shape : FrictionShape
+        ``STRIBECK`` (default) or ``BAND`` (linear decay ending at ``stribeck_velocity``, the
+        band edge; see :meth:`flat_band`). Structural, like ``exponent``.
+
+    Examples
+    --------
+    >>> br = FrictionBranch.flat_band(level=500.0, band=2.5e-3, viscous=4e4)
+    >>> br.coulomb, br.band_level(), round(float(br.force(1e-3)), 6), round(float(br.force(5e-3)), 6)
+    (400.0, 500.0, 500.0, 600.0)
     """
 
     coulomb: float
@@ -85,6 +114,29 @@ class FrictionBranch:
     stribeck_velocity: float = 1e-3
     viscous: float = 0.0
     exponent: float = 2.0
+    shape: FrictionShape = FrictionShape.STRIBECK
+
+    @classmethod
+    def flat_band(cls, level: float, band: float, viscous: float) -> "FrictionBranch":
+        """Flat at ``level`` for speeds below ``band``, ``level + viscous (|v| - band)`` beyond.
+
+        Parameters
+        ----------
+        level : float
+            Force in the static band, also the breakaway force [N or N*m], >= ``viscous * band``.
+        band : float
+            Edge of the static band [m/s or rad/s], > 0.
+        viscous : float
+            Slope beyond the band [N*s/m or N*m*s/rad], >= 0.
+        """
+        lv = _num("FrictionBranch.flat_band", "level", level)
+        bd = _num("FrictionBranch.flat_band", "band", band, positive=True)
+        b = _num("FrictionBranch.flat_band", "viscous", viscous)
+        if b * bd > lv:
+            raise ParameterError(f"FrictionBranch.flat_band: level = {lv} is below viscous * band "
+                                 f"= {b * bd}; the Coulomb intercept level - viscous * band would "
+                                 "be negative (raise the level or lower the slope)")
+        return cls(lv - b * bd, lv, bd, b, shape=FrictionShape.BAND)
 
     def __post_init__(self) -> None:
         c = _num("FrictionBranch", "coulomb", self.coulomb)
@@ -100,12 +152,40 @@ class FrictionBranch:
         object.__setattr__(self, "viscous", _num("FrictionBranch", "viscous", self.viscous))
         object.__setattr__(self, "exponent",
                            _num("FrictionBranch", "exponent", self.exponent, positive=True))
+        if not isinstance(self.shape, FrictionShape):
+            raise ParameterError(f"FrictionBranch: shape must be a FrictionShape (STRIBECK or "
+                                 f"BAND), got {self.shape!r}")
 
     def magnitude(self, speed: Any) -> Any:
-        """``Fc + (Fs - Fc) exp(-(speed/vs)^d)`` for ``speed >= 0`` (float or array) [N]."""
-        s = np.abs(speed)
-        return self.coulomb + (self.static - self.coulomb) * np.exp(  # type: ignore[operator]
-            -(s / self.stribeck_velocity) ** self.exponent)
+        """``Fc + (Fs - Fc) g(speed/vs)`` for ``speed >= 0`` (float or array) [N]; ``g`` of the
+        shape (``exp(-s^d)`` or ``max(1 - s, 0)``)."""
+        s = np.abs(speed) / self.stribeck_velocity
+        g = (np.maximum(1.0 - s, 0.0) if self.shape is FrictionShape.BAND
+             else np.exp(-s ** self.exponent))
+        return self.coulomb + (self.static - self.coulomb) * g  # type: ignore[operator]
+
+    def force(self, speed: Any) -> Any:
+        """Sliding friction magnitude ``Fc + (Fs - Fc) g + b speed`` at ``speed >= 0`` [N]."""
+        return self.magnitude(speed) + self.viscous * np.abs(speed)
+
+    def smooth_magnitude(self, speed: Any) -> Any:
+        """:meth:`magnitude` as the SMOOTH realisation computes it (``BAND``: rounded corner)."""
+        if self.shape is not FrictionShape.BAND:
+            return self.magnitude(speed)
+        a = 1.0 - np.abs(speed) / self.stribeck_velocity
+        g = (a + np.sqrt(a * a + BAND_CORNER ** 2)) / 2
+        return self.coulomb + (self.static - self.coulomb) * g  # type: ignore[operator]
+
+    def band_level(self) -> float:
+        """The breakaway level ``Fs`` [N or N*m] (for a flat band: the force across the band)."""
+        return float(self.static)  # type: ignore[arg-type]
+
+    def is_flat(self, rel_tol: float = 1e-9) -> bool:
+        """True for a ``BAND`` branch with ``Fs = Fc + b vs`` (flat across the static band)."""
+        fs = float(self.static)  # type: ignore[arg-type]
+        return (self.shape is FrictionShape.BAND and
+                math.isclose(fs, self.coulomb + self.viscous * self.stribeck_velocity,
+                             rel_tol=rel_tol, abs_tol=1e-12 * max(fs, 1.0)))
 
     def values(self) -> tuple[float, float, float, float]:
         """``(Fc, Fs, vs, b)``, in the order of :data:`FRICTION_ROLES`."""
@@ -147,6 +227,29 @@ class FrictionLaw:
         b = FrictionBranch(coulomb, static, stribeck_velocity, viscous, exponent)
         return cls(b, b)
 
+    @classmethod
+    def flat_band(cls, level_pos: float, viscous_pos: float, level_neg: float,
+                  viscous_neg: float, band: float) -> "FrictionLaw":
+        """Flat across ``|v| < band``, linear beyond, with a level and a slope per direction.
+
+        Parameters
+        ----------
+        level_pos, level_neg : float
+            Force across the band (= breakaway force) towards + / - [N or N*m], magnitudes.
+        viscous_pos, viscous_neg : float
+            Slopes beyond the band [N*s/m or N*m*s/rad].
+        band : float
+            Band edge [m/s or rad/s] (the same both ways).
+
+        Examples
+        --------
+        >>> law = FrictionLaw.flat_band(500.0, 4e4, 700.0, 1e5, 2.5e-3)
+        >>> law.sliding(-1e-3), round(law.sliding(-5e-3), 6)
+        (-700.0, -950.0)
+        """
+        return cls(FrictionBranch.flat_band(level_pos, band, viscous_pos),
+                   FrictionBranch.flat_band(level_neg, band, viscous_neg))
+
     def branch(self, direction: int) -> FrictionBranch:
         """The branch for ``direction`` +1 or -1."""
         return self.positive if direction >= 0 else self.negative
@@ -178,7 +281,7 @@ class FrictionLaw:
         s = np.tanh(v_arr / v_reg)
         wp, wn = (1 + s) / 2, (1 - s) / 2
         p, n = self.positive, self.negative
-        out = s * (wp * p.magnitude(v_arr) + wn * n.magnitude(v_arr)) + v_arr * (
+        out = s * (wp * p.smooth_magnitude(v_arr) + wn * n.smooth_magnitude(v_arr)) + v_arr * (
             wp * p.viscous + wn * n.viscous)
         return float(out) if np.ndim(out) == 0 else out
 
@@ -201,7 +304,7 @@ class FrictionLaw:
 
         def br(tag: str, old: FrictionBranch) -> FrictionBranch:
             return FrictionBranch(cur[f"Fc_{tag}"], cur[f"Fs_{tag}"], cur[f"vs_{tag}"],
-                                  cur[f"b_{tag}"], old.exponent)
+                                  cur[f"b_{tag}"], old.exponent, old.shape)
         return FrictionLaw(br("pos", self.positive), br("neg", self.negative))
 
     def smooth_expr(self, v: sympy.Expr, symbols: Mapping[str, sympy.Expr],
@@ -211,6 +314,9 @@ class FrictionLaw:
         ``F = s (w+ g+(v) + w- g-(v)) + v (w+ b+ + w- b-)`` with ``s = tanh(v / v_reg)``,
         ``w+- = (1 +- s) / 2`` and ``g(v) = Fc + (Fs - Fc) exp(-(v^2 / vs^2)^(d/2))``: for
         ``|v| >> v_reg`` it is exactly :meth:`sliding`; it is smooth (analytic for ``d = 2``).
+        For a ``BAND`` branch the decay is ``max(1 - |v|/vs, 0)`` with the corner rounded
+        (``max(a, 0) ~ (a + sqrt(a^2 + eps^2)) / 2``, ``eps`` = :data:`BAND_CORNER`) and
+        ``|v| = sqrt(v^2)``, so the law stays smooth away from ``v = 0``.
 
         Parameters
         ----------
@@ -226,6 +332,10 @@ class FrictionLaw:
 
         def g(tag: str, br: FrictionBranch) -> sympy.Expr:
             fc, fs, vs = symbols[f"Fc_{tag}"], symbols[f"Fs_{tag}"], symbols[f"vs_{tag}"]
+            if br.shape is FrictionShape.BAND:
+                a = 1 - sympy.sqrt(v ** 2) / vs
+                eps = sympy.Float(BAND_CORNER)
+                return fc + (fs - fc) * (a + sympy.sqrt(a ** 2 + eps ** 2)) / 2
             half = sympy.nsimplify(br.exponent) / 2
             return fc + (fs - fc) * sympy.exp(-(v ** 2 / vs ** 2) ** half)
         return (s * (wp * g("pos", self.positive) + wn * g("neg", self.negative))

@@ -169,6 +169,16 @@ class FitResult:
         raise KeyError(f"no fitted parameter {name!r}; fitted: "
                        f"{', '.join(p.name for p in self.parameters)}")
 
+    def correlated_pairs(self, threshold: float = 0.9) -> list[tuple[str, str, float]]:
+        """Pairs of parameters whose estimates correlate with ``|r| >= threshold``, strongest
+        first: ``[(name_a, name_b, r), ...]`` (the concrete form of "not identifiable")."""
+        names = [p.name for p in self.parameters]
+        c = np.asarray(self.correlation, dtype=float)
+        out = [(names[i], names[j], float(c[i, j])) for i in range(len(names))
+               for j in range(i + 1, len(names))
+               if np.isfinite(c[i, j]) and abs(c[i, j]) >= threshold]
+        return sorted(out, key=lambda t: -abs(t[2]))
+
     def table(self) -> str:
         """A markdown table of the fitted parameters."""
         lines = ["| parameter | initial | fitted | std. error | unit |",
@@ -251,12 +261,17 @@ def least_squares_fit(residuals: Callable[[dict[str, float]], np.ndarray],
                            "failed there: tighten the bounds")
         return r
 
+    if not (isinstance(max_nfev, int) and max_nfev >= 1):
+        raise FitError(f"max_nfev must be a positive integer (a budget of evaluations), got "
+                       f"{max_nfev!r}")
     r0 = fun(z0)
     try:
         sol = least_squares(fun, z0, bounds=(lo, hi), x_scale=1.0, diff_step=diff_step,
                             max_nfev=max_nfev, loss=loss, method="trf")
     finally:
-        if bar is not None:
+        if bar is not None:  # the budget is an upper bound: end the bar at what was used
+            bar.total = bar.n
+            bar.refresh()
             bar.close()
     J = sol.jac
     m, n = J.shape

@@ -14,21 +14,28 @@ and ``p = lead / (2 pi) = r_s tan(lam)``, the equations read as the paper's Eq. 
 energy-consistent lead-screw terms::
 
     L di/dt = V - R i - Kb Kg dtheta/dt                                  (1)
-    T = Ka Kg i                                                          (2)
+    T = Ka Kg eta_g i                                                    (2)
     x = p theta                                                          (3)
-    (J Kg^2 + m p^2 / xi) d2theta/dt2 = T - p F_f(v) / xi - p P / xi     (4)
+    (J Kg^2 eta_g + m p^2 / xi) d2theta/dt2 = T - p F_f(v) / xi - p P / xi     (4)
+
+(written for the driving direction; back-driven, the gear and the screw use their back-driven
+efficiencies ``eta_g_back`` and ``xi_back``, and at rest their driving ones, see
+:func:`bondgraph.components.leadscrew.directional_efficiency`). The torque constant ``Ka`` and
+the back-EMF constant ``Kb`` are separate: the EMF is a gyrator of modulus ``Kb`` followed by a
+torque factor ``Ka / Kb`` (a transformer of ratio 1; ``Ka < Kb`` dissipates the difference, like
+an efficiency of the motor's conversion).
 
 Examples
 --------
 >>> from stages import CALIBRATED
->>> stage = build_stage(CALIBRATED)                     # doctest: +SKIP
->>> print(stage.system)                                 # doctest: +SKIP
+>>> stage = build_stage(CALIBRATED)
+>>> stage.system.state_names
+('motor.L.i', 'motor.rotor.w', 'position.s')
 """
 
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any, ClassVar, Mapping
@@ -37,14 +44,15 @@ import numpy as np
 import sympy
 
 from bondgraph import ODESystem
-from bondgraph.components import (CurrentSensor, DCMotor, Ground, IdealGear, Model,
-                                  PositionSensor, VelocitySensor)
+from bondgraph.components.rotational import Inertia
+from bondgraph.components import (EMF, CurrentSensor, Ground, Inductor, Model,
+                                  PositionSensor, Resistor, VelocitySensor)
 from bondgraph.components import translational as tr
-from bondgraph.components.base import BuildContext, Component, Domain
+from bondgraph.components.base import BuildContext, Component, Domain, Port, Subsystem
 from bondgraph.components.friction import (FrictionRealisation, TranslationalFriction,
                                            friction_parameter_names)
-from bondgraph.components.leadscrew import LossyLeadScrew
-from bondgraph.elements import Se
+from bondgraph.components.leadscrew import LossyLeadScrew, directional_efficiency
+from bondgraph.elements import TF, Se
 from bondgraph.friction import FrictionLaw
 from bondgraph.symbols import Input, Parameter
 
@@ -92,6 +100,81 @@ class HBridge(Component):
         v = sympy.Min(sympy.Max(self.command.symbol, -vs.symbol), vs.symbol)
         ctx.bg.connect(ctx.branch(self, self.p, self.n),  # type: ignore[attr-defined]
                        Se(q, v, unit="V", uses=(vs, self.command)))
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class _TorqueFactor(Component):
+    """``tau_out = ratio * tau_in`` at equal speed (a transformer of modulus 1, efficiency
+    ``ratio`` = Ka / Kb): the motor's torque constant apart from its back-EMF constant."""
+
+    name: str
+    ratio: float = 1.0
+    PORTS: ClassVar = (("flange_a", Domain.ROTATIONAL), ("flange_b", Domain.ROTATIONAL))
+
+    def build(self, ctx: BuildContext) -> None:
+        r = ctx.param(self, "ratio", self.ratio, "1", "torque constant / back-EMF constant")
+        ctx.bg.connect(ctx.node(self.flange_a),  # type: ignore[attr-defined]
+                       (tf := TF(ctx.qual(self), ratio=sympy.Integer(1), efficiency=r.symbol,
+                                 uses=(r,))).port(0))
+        ctx.bg.connect(tf.port(1), ctx.node(self.flange_b))  # type: ignore[attr-defined]
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class _StageMotor(Subsystem):
+    """DC motor with separate back-EMF (``Kb``) and torque (``Ka``) constants.
+
+    States: ``L.i`` [A], ``rotor.w`` [rad/s]. Parameters ``R.R`` [Ohm], ``L.L`` [H], ``emf.k``
+    (= Kb) [V*s/rad], ``torque.ratio`` (= Ka / Kb) [-], ``rotor.J`` [kg*m^2].
+    """
+
+    name: str
+    R: float = 1.0
+    L: float = 1e-3
+    Kb: float = 0.01
+    Ka: float = 0.01
+    J: float = 1e-6
+    PORTS: ClassVar = (("p", Domain.ELECTRICAL), ("n", Domain.ELECTRICAL),
+                       ("shaft", Domain.ROTATIONAL))
+
+    def contents(self) -> tuple[Model, Mapping[str, Port]]:
+        m = Model(self.name)
+        r = m.add(Resistor("R", R=self.R))
+        ind = m.add(Inductor("L", L=self.L))
+        emf = m.add(EMF("emf", k=self.Kb))
+        tq = m.add(_TorqueFactor("torque", ratio=self.Ka / self.Kb))
+        rotor = m.add(Inertia("rotor", J=self.J))
+        m.connect(r.n, ind.p)
+        m.connect(ind.n, emf.p)
+        m.connect(emf.flange, tq.flange_a)
+        m.connect(tq.flange_b, rotor.flange)
+        return m, {"p": r.p, "n": emf.n, "shaft": rotor.flange}
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class _LossyGear(Component):
+    """Gear ``w_a = ratio * w_b`` with a driving (``eta_drive``, from ``flange_a``) and a
+    back-driven (``eta_back``) efficiency, switched by the power direction like the lead screw
+    (:func:`bondgraph.components.leadscrew.directional_efficiency`; at rest: driving)."""
+
+    name: str
+    ratio: float = 1.0
+    eta_drive: float = 1.0
+    eta_back: float = 1.0
+    power_reg: float = 1e-2
+    PORTS: ClassVar = (("flange_a", Domain.ROTATIONAL), ("flange_b", Domain.ROTATIONAL))
+
+    def build(self, ctx: BuildContext) -> None:
+        ratio = ctx.param(self, "ratio", self.ratio, "1", "gear ratio w_a / w_b")
+        params = {"eta_drive": ctx.param(self, "eta_drive", self.eta_drive, "1",
+                                         "efficiency driven from the motor"),
+                  "eta_back": ctx.param(self, "eta_back", self.eta_back, "1",
+                                        "efficiency back-driven from the screw"),
+                  "power_reg": ctx.param(self, "power_reg", self.power_reg, "W",
+                                         "width of the power-direction switch")}
+        tf = TF(ctx.qual(self), ratio=1 / ratio.symbol, uses=(ratio,),
+                efficiency_law=directional_efficiency, params=params)
+        ctx.bg.connect(ctx.node(self.flange_a), tf.port(0))  # type: ignore[attr-defined]
+        ctx.bg.connect(tf.port(1), ctx.node(self.flange_b))  # type: ignore[attr-defined]
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -184,7 +267,8 @@ def _ode_values(p: StageParams, friction: FrictionModel) -> dict[str, float]:
     vals = {
         "hbridge.V_supply": p.V_supply,
         "motor.R.R": p.R, "motor.L.L": p.L, "motor.emf.k": p.Kb, "motor.rotor.J": p.J,
-        "gear.ratio": p.Kg,
+        "motor.torque.ratio": p.Ka / p.Kb,
+        "gear.ratio": p.Kg, "gear.eta_drive": p.eta_g, "gear.eta_back": p.eta_g_back,
         "screw.r_s": p.r_s, "screw.lead_angle": p.lam,
         "screw.eta_drive": p.xi, "screw.eta_back": p.xi_back,
         "carriage.m": p.m,
@@ -197,18 +281,18 @@ def _ode_values(p: StageParams, friction: FrictionModel) -> dict[str, float]:
 
 
 def _check_structure(built: StageParams, p: StageParams) -> None:
-    if not math.isclose(p.Ka, p.Kb, rel_tol=1e-12):
-        raise StageModelError(f"stage parameters Ka = {p.Ka} N*m/A and Kb = {p.Kb} V*s/rad "
-                              "differ; the motor is an energy-consistent gyrator, so give "
-                              "Ka = Kb (in SI units they are the same constant)")
     if p.friction_exponent != built.friction_exponent:
-        raise StageModelError("friction_exponent is structural (it shapes the compiled law); "
-                              "call build_stage(params) again to change it")
+        raise StageModelError(f"friction_exponent is structural (it shapes the compiled law; "
+                              f"built with {built.friction_exponent:g}, given "
+                              f"{p.friction_exponent:g}); call build_stage(params) again to "
+                              "change it")
 
 
 @functools.lru_cache(maxsize=16)
 def _compile(friction: FrictionModel, exponent: float, wall_side: int | None) -> ODESystem:
-    """Compile the stage structure once per structural choice (values are parameters)."""
+    """Compile the stage structure once per structural choice (values are parameters).
+
+    ``exponent`` is the set's ``friction_exponent``: 0 compiles the flat static band law."""
     p = CALIBRATED.replace(friction_exponent=exponent)
     V = Input("V", "V", "commanded motor voltage (before the H-bridge saturation)")
     P = Input("P", "N", "load force on the carriage, opposing positive motion")
@@ -216,8 +300,8 @@ def _compile(friction: FrictionModel, exponent: float, wall_side: int | None) ->
     src = m.add(HBridge("hbridge", command=V, V_supply=p.V_supply))
     gnd = m.add(Ground("gnd"))
     amm = m.add(CurrentSensor("ammeter"))
-    mot = m.add(DCMotor("motor", R=p.R, L=p.L, k=p.Kb, J=p.J))
-    gear = m.add(IdealGear("gear", ratio=p.Kg))
+    mot = m.add(_StageMotor("motor", R=p.R, L=p.L, Kb=p.Kb, Ka=p.Ka, J=p.J))
+    gear = m.add(_LossyGear("gear", ratio=p.Kg, eta_drive=p.eta_g, eta_back=p.eta_g_back))
     screw = m.add(LossyLeadScrew("screw", r_s=p.r_s, lead_angle=p.lam, eta_drive=p.xi,
                                  eta_back=p.xi_back))
     cart = m.add(tr.Mass("carriage", m=p.m))
@@ -272,9 +356,9 @@ def build_stage(params: StageParams = CALIBRATED, *, friction: FrictionModel = F
 
     Examples
     --------
-    >>> stage = build_stage()                                          # doctest: +SKIP
-    >>> stage.system.state_names                                       # doctest: +SKIP
-    ('motor.L.i', 'motor.rotor.w', 'position.s')
+    >>> stage = build_stage()
+    >>> sorted(stage.parameter_values())[:3]
+    ['bearing.Fc_neg', 'bearing.Fc_pos', 'bearing.Fs_neg']
     """
     if not isinstance(params, StageParams):
         raise StageModelError(f"build_stage: params must be a StageParams (e.g. "

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, fields, replace as _dc_replace
 from pathlib import Path
 from typing import Any, Mapping
 
-from bondgraph.friction import FrictionBranch, FrictionLaw
+from bondgraph.friction import FrictionBranch, FrictionLaw, FrictionShape
 
 from bondgraph.components.leadscrew import thread_efficiencies
 
@@ -46,7 +46,7 @@ _SPEC: dict[str, tuple[str, str, str]] = {
     "L": ("H", "armature inductance", "pos"),
     "R": ("Ohm", "armature resistance (effective: includes driver and brushes)", "pos"),
     "Kb": ("V*s/rad", "back-EMF (velocity) constant of the motor", "pos"),
-    "Ka": ("N*m/A", "torque constant of the motor (= Kb for an energy-consistent motor)", "pos"),
+    "Ka": ("N*m/A", "torque constant of the motor (Ka < Kb: motor losses; = Kb ideal)", "pos"),
     "Kg": ("1", "gear ratio motor speed / screw speed", "pos"),
     "J": ("kg*m^2", "rotor inertia on the motor shaft (Table 2's 'J': a rotor inertia; referred "
                     "to the screw it is J*Kg^2)", "pos"),
@@ -67,10 +67,17 @@ _SPEC: dict[str, tuple[str, str, str]] = {
     "Fs_neg": ("N", "breakaway friction level, negative motion (a magnitude)", "nonneg"),
     "vs_neg": ("m/s", "Stribeck velocity, negative motion", "pos"),
     "b_neg": ("N*s/m", "viscous friction coefficient, negative motion", "nonneg"),
-    "friction_exponent": ("1", "Stribeck shape exponent d (structural: changing it recompiles)",
-                          "pos"),
+    "eta_g": ("1", "gear efficiency when driven from the motor", "eff"),
+    "eta_g_back": ("1", "gear efficiency when back-driven from the screw (<= 0: self-locking)",
+                   "any"),
+    "friction_exponent": ("1", "Stribeck shape exponent d; 0 selects the flat static band "
+                               "(F = max(Fs, Fc + b|v|), structural: changing it recompiles)",
+                          "nonneg"),
     "v_reg": ("m/s", "regularisation velocity of the smooth friction law", "pos"),
 }
+
+#: Parameters a file may omit (added later; their defaults keep older files valid).
+_OPTIONAL = {"eta_g": 1.0, "eta_g_back": 1.0}
 
 PARAM_INFO: dict[str, tuple[str, str]] = {k: (u, d) for k, (u, d, _) in _SPEC.items()}
 
@@ -147,11 +154,16 @@ class StageParams:
     Fc_pos, Fs_pos, Fc_neg, Fs_neg : float
         Coulomb and breakaway friction at the carriage, per direction [N] (magnitudes).
     vs_pos, vs_neg : float
-        Stribeck velocities [m/s].
+        Stribeck velocities [m/s]; with ``friction_exponent = 0`` the edges of the static band.
     b_pos, b_neg : float
         Viscous friction coefficients [N*s/m].
+    eta_g, eta_g_back : float
+        Gear efficiency driven from the motor [-] in (0, 1], and back-driven from the screw
+        [-] <= 1 (<= 0: self-locking); default 1 (ideal gear).
     friction_exponent : float
-        Stribeck exponent [-].
+        Stribeck exponent [-] (> 0, :attr:`~bondgraph.friction.FrictionShape.STRIBECK`), or 0
+        for the flat static band (:attr:`~bondgraph.friction.FrictionShape.BAND`: flat at
+        ``Fs`` for ``|v| < vs``, ``Fc + b |v|`` beyond; flat exactly when ``Fs = Fc + b vs``).
     v_reg : float
         Regularisation velocity of the smooth friction law [m/s].
     name : str
@@ -189,6 +201,8 @@ class StageParams:
     Fs_neg: float
     vs_neg: float
     b_neg: float
+    eta_g: float = 1.0
+    eta_g_back: float = 1.0
     friction_exponent: float = 2.0
     v_reg: float = 1e-4
     name: str = "custom"
@@ -203,7 +217,9 @@ class StageParams:
                 raise StageParameterError(
                     f"stage parameters Fs_{tag} = {fs} N is below Fc_{tag} = {fc} N; the "
                     "breakaway force must be >= the Coulomb force")
-        full = {n: ParamInfo(_SPEC[n][0], _SPEC[n][1]) for n in _SPEC}
+        full = {n: ParamInfo(_SPEC[n][0], _SPEC[n][1],
+                             "default: ideal gear (the paper gives no gear efficiency)"
+                             if n in _OPTIONAL else "") for n in _SPEC}
         for n, i in dict(self.info).items():
             if n not in _SPEC:
                 raise StageParameterError(f"stage parameter info for unknown name {n!r}; known: "
@@ -227,11 +243,30 @@ class StageParams:
         """True when the screw cannot be back-driven (``xi_back <= 0``)."""
         return self.xi_back <= 0
 
+    @property
+    def friction_shape(self) -> FrictionShape:
+        """``BAND`` when ``friction_exponent == 0`` (flat static band), else ``STRIBECK``."""
+        return FrictionShape.BAND if self.friction_exponent == 0 else FrictionShape.STRIBECK
+
     def friction_law(self) -> FrictionLaw:
         """The carriage friction as a :class:`bondgraph.friction.FrictionLaw` [N, m/s]."""
-        d = self.friction_exponent
-        return FrictionLaw(FrictionBranch(self.Fc_pos, self.Fs_pos, self.vs_pos, self.b_pos, d),
-                           FrictionBranch(self.Fc_neg, self.Fs_neg, self.vs_neg, self.b_neg, d))
+        shape = self.friction_shape
+        d = 2.0 if shape is FrictionShape.BAND else self.friction_exponent
+        return FrictionLaw(
+            FrictionBranch(self.Fc_pos, self.Fs_pos, self.vs_pos, self.b_pos, d, shape),
+            FrictionBranch(self.Fc_neg, self.Fs_neg, self.vs_neg, self.b_neg, d, shape))
+
+    def breakaway_voltage(self, direction: int = 1) -> float:
+        """Smallest constant voltage that starts the carriage from rest (no load) [V].
+
+        At rest there is no back-EMF and the current is ``V / R``; the motor torque
+        ``Ka i`` reaches the nut through the gear and the screw with their *driving* efficiencies
+        (the motor side is the active one at rest), so the thrust is
+        ``Ka Kg eta_g xi V / (R p)`` and breakaway needs it to exceed ``Fs`` of that direction:
+        ``V = Fs R p / (Ka Kg eta_g xi)`` (magnitude; ``direction`` +1 / -1).
+        """
+        fs = self.Fs_pos if direction >= 0 else self.Fs_neg
+        return fs * self.R * self.screw_ratio / (self.Ka * self.Kg * self.eta_g * self.xi)
 
     # ------------------------------------------------------------------ changing values
     def values(self) -> dict[str, float]:
@@ -283,7 +318,7 @@ class StageParams:
             raise StageParameterError(f"{source}: expected an object with a 'parameters' "
                                       "mapping {name: {value, unit, description, fitted_to}}")
         ps = data["parameters"]
-        missing = [n for n in _SPEC if n not in ps]
+        missing = [n for n in _SPEC if n not in ps and n not in _OPTIONAL]
         unknown = [n for n in ps if n not in _SPEC]
         if missing or unknown:
             raise StageParameterError(f"{source}: missing parameter(s) {missing}, unknown "

@@ -74,13 +74,16 @@ def test_params_errors_name_the_parameter(tmp_path):
 def test_build_errors():
     with pytest.raises(StageModelError, match="StageParams"):
         build_stage({"R": 1.0})
-    with pytest.raises(StageModelError, match="Ka = Kb"):
-        build_stage(CALIBRATED.replace(Ka=0.03))
+    stage = build_stage(CALIBRATED)
+    with pytest.raises(StageModelError, match="friction_exponent is structural"):
+        stage.parameter_values(CALIBRATED.replace(
+            friction_exponent=1.0 if CALIBRATED.friction_exponent != 1.0 else 2.0))
 
 
 # ------------------------------------------------------------------------------ Eq. (1)-(4)
-def _hand(kappa):
-    """Eq. (1)-(4), energy consistent: states i, w = Kg dtheta/dt; kappa = 1/xi driving."""
+def _hand(kappa, kappa_g=1):
+    """Eq. (1)-(4), energy consistent: states i, w = Kg dtheta/dt; kappa = 1/xi driving (the
+    screw), kappa_g = 1/eta_g (the gear); torque ``Ka i = (Ka/Kb) Kb i``."""
     i, w = S("motor.L.i"), S("motor.rotor.w")
     V, P = S("V"), S("P")
     L, R, k, J = S("motor.L.L"), S("motor.R.R"), S("motor.emf.k"), S("motor.rotor.J")
@@ -88,20 +91,23 @@ def _hand(kappa):
     Vs, Ff = S("hbridge.V_supply"), S("bearing.f")
     p = rs * sympy.tan(lam)                                   # Eq. (3): x = p theta
     eq1 = (sympy.Min(sympy.Max(V, -Vs), Vs) - R * i - k * Kg * (w / Kg)) / L
-    T = k * Kg * i                                            # Eq. (2)
-    theta_dd = (T - p * kappa * Ff - p * kappa * P) / (J * Kg ** 2 + m * p ** 2 * kappa)  # (4)
+    T = S("motor.torque.ratio") * k * Kg * i                  # Eq. (2), Ka = ratio * Kb
+    kk = kappa * kappa_g
+    theta_dd = (T - p * kk * Ff - p * kk * P) / (J * Kg ** 2 + m * p ** 2 * kk)  # (4)
     return eq1, Kg * theta_dd, p * w / Kg
 
 
 def test_compiled_ode_is_eq_1_to_4(karnopp):
     s = karnopp.system
     assert s.state_names == ("motor.L.i", "motor.rotor.w", "position.s")
-    tanh_to = {"drive": 1, "back": -1}
+    # the direction switch w = tanh(max(-P, 0) / power_reg)^2: 0 driving, 1 back-driven
+    tanh_to = {"drive": 0, "back": 1}
     eta_d, eta_b = S("screw.eta_drive"), S("screw.eta_back")
-    for regime, kappa in (("drive", 1 / eta_d), ("back", eta_b)):
+    g_d, g_b = S("gear.eta_drive"), S("gear.eta_back")
+    for regime, kappa, kappa_g in (("drive", 1 / eta_d, 1 / g_d), ("back", eta_b, g_b)):
         rhs = [f.replace(sympy.tanh, lambda a: tanh_to[regime]).xreplace(
-            {sympy.Max(0, eta_b): eta_b}) for f in s.rhs]
-        for got, want in zip(rhs, _hand(kappa)):
+            {sympy.Max(0, eta_b): eta_b, sympy.Max(0, g_b): g_b}) for f in s.rhs]
+        for got, want in zip(rhs, _hand(kappa, kappa_g)):
             assert sympy.simplify(got - want) == 0, (regime, got, want)
     text = str(s)
     assert "motor.emf.k*motor.rotor.w" in text and "Min(hbridge.V_supply" in text

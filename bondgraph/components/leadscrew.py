@@ -5,11 +5,20 @@ back-driven from the nut (power flows nut -> shaft) it delivers ``tau = p * F * 
 ``p = lead / (2 pi)`` and ``F`` the nut force. With ``eta_back <= 0`` the screw is self-locking: a
 nut force alone cannot turn it (the reflected torque is clamped to zero).
 
-The direction is the sign of the power ``P`` leaving the nut. In the smooth ODE the switch is
-regularised: the torque factor is ``kappa(P) = w / eta_drive + (1 - w) * max(eta_back, 0)`` with
-``w = (1 + tanh(P / power_reg)) / 2``, realised as a transformer whose efficiency is a law of the
-power through it (:class:`bondgraph.elements.TF` with ``efficiency_law``). When the carriage mass is
-rigidly coupled (dependent storage) the direction is judged from the non-inertial nut forces.
+The direction is the sign of the power ``P`` leaving the nut (:func:`directional_efficiency`):
+for ``P >= 0``, at rest included, the screw is driven from the shaft and the torque factor is
+exactly ``kappa = 1 / eta_drive``; for ``P < 0`` it moves smoothly to ``max(eta_back, 0)``,
+``kappa(P) = (1 - w) / eta_drive + w * max(eta_back, 0)`` with ``w = tanh(-P / power_reg)^2``
+(C1 at ``P = 0``). It is realised as a transformer whose efficiency is a law of the power through
+it (:class:`bondgraph.elements.TF` with ``efficiency_law``). When the carriage mass is rigidly
+coupled (dependent storage) the direction is judged from the non-inertial nut forces.
+
+At rest (no power) the motor side is the active one: a torque ``tau`` pushes the nut with
+``eta_drive * tau / p``, so a carriage held by friction breaks away when
+``eta_drive * tau / p`` exceeds its breakaway force, whatever ``eta_back`` is: self-locking
+(``eta_back <= 0``) only stops the nut from driving the shaft, it never makes the shaft's
+breakaway easier. (An average of the two efficiencies at zero power, the earlier law, gave a
+self-locking screw an efficiency of ``2 eta_drive`` at rest.)
 
 Efficiencies may be given directly or computed from the thread (:func:`thread_efficiencies`).
 
@@ -34,7 +43,27 @@ from ..errors import ParameterError
 from ..symbols import Parameter
 from .base import BuildContext, Component, Domain, check_value
 
-__all__ = ["LossyLeadScrew", "thread_efficiencies"]
+__all__ = ["LossyLeadScrew", "thread_efficiencies", "directional_efficiency"]
+
+
+def directional_efficiency(power: Any, eta_drive: Any, eta_back: Any, power_reg: Any) -> Any:
+    """Efficiency of a machine driven one way or back-driven, as a law of the power [W] out.
+
+    ``P >= 0`` (driven from the input, or at rest): exactly ``eta_drive``. ``P < 0``
+    (back-driven): ``1 / kappa`` with ``kappa = (1 - w) / eta_drive + w * max(eta_back, 0)``,
+    ``w = tanh(-P / power_reg)^2``; so ``eta_back <= 0`` (self-locking) transmits no torque
+    back once the power has turned. Usable as ``TF(efficiency_law=...)`` with sympy arguments.
+
+    Examples
+    --------
+    >>> import sympy
+    >>> P = sympy.Symbol("P")
+    >>> e = directional_efficiency(P, 0.8, 0.5, 0.01)
+    >>> float(e.subs(P, 0)), float(e.subs(P, 5)), round(float(e.subs(P, -5)), 6)
+    (0.8, 0.8, 2.0)
+    """
+    w = sympy.tanh(sympy.Max(-power, 0) / power_reg) ** 2
+    return 1 / ((1 - w) / eta_drive + w * sympy.Max(eta_back, 0))
 
 
 def thread_efficiencies(lead_angle: float, mu: float,
@@ -145,9 +174,6 @@ class LossyLeadScrew(Component):
                                    "width of the regularised power-direction switch"),
         }
 
-        def efficiency(power: Any, eta_drive: Any, eta_back: Any, power_reg: Any) -> Any:
-            w = (1 + sympy.tanh(power / power_reg)) / 2
-            return 1 / (w / eta_drive + (1 - w) * sympy.Max(eta_back, 0))
-        tf = TF(q, ratio=ratio, uses=uses, efficiency_law=efficiency, params=params)
+        tf = TF(q, ratio=ratio, uses=uses, efficiency_law=directional_efficiency, params=params)
         ctx.bg.connect(ctx.node(self.shaft), tf.port(0))  # type: ignore[attr-defined]
         ctx.bg.connect(tf.port(1), ctx.node(self.nut))  # type: ignore[attr-defined]
