@@ -30,7 +30,7 @@ reproduce: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m stages.cli reproduce --out out/reproduce
 
 calibrate: $(STAMP)
-	MPLBACKEND=Agg $(PY) -m stages.cli calibrate --out stages/calibrated.json
+	MPLBACKEND=Agg $(PY) -m stages.cli calibrate --out out/calibrated.json
 
 bench: $(STAMP)
 	MPLBACKEND=Agg $(PY) benchmarks/run_all.py

@@ -1,24 +1,27 @@
-"""Calibration of the twin to the numbers the paper reports (produces ``calibrated.json``).
+"""Calibration of the twin to the numbers the paper reports (produces a ``calibrated.json``).
 
 Table 2 cannot be used literally (see ``docs/stage.md``): its back-EMF constant caps the speed at
 10.3 mm/s although the paper measures +12.2 mm/s, and its resistance makes the velocity settle in
 ~6 ms instead of 0.05-0.15 s. The paper gives no raw logs, only scalar results; the calibration
-therefore fits a *few* parameters to those scalars with :func:`stages.fit.least_squares_fit`:
+therefore fits a few parameters to those scalars with :func:`stages.fit.least_squares_fit`:
 
 ========================  =========================================================
-fitted                    ``Kb`` (= ``Ka``), ``R``, ``b_pos``, ``b_neg``
-held (Table 2 / chosen)   ``L, Kg, J, lam, m, r_s, xi, mu_s``; ``Fc_pos = Fc_neg`` (the
-                          Coulomb level), ``vs``; ``Fs = Fc + b * 2.5 mm/s`` (flat static band
-                          of Fig. 2a)
-targets                   terminal velocity at +24 V / -24 V (+12.2 / -10.3 mm/s); open-loop
-                          settling of the 12 runs in 0.05-0.15 s (a band, not a point);
-                          Fig. 3 step: peak velocity 11 mm/s, overshoot 16.25 %, settling 0.24 s
+fitted (default)          ``Kb``, ``Ka``, ``R``, ``Fs_pos``, ``b_pos``, ``Fs_neg``, ``b_neg``
+held (Table 2 / chosen)   ``L, Kg, J, lam, m, r_s, xi, mu_s``, ``eta_g = 1``; the flat static
+                          band of Fig. 2a (``friction_exponent = 0``, band edge
+                          ``vs = 2.5 mm/s``, ``Fc = Fs - b * 2.5 mm/s``)
+targets                   :data:`PAPER_TARGETS`: terminal velocity at +24 V / -24 V
+                          (+12.2 / -10.3 mm/s); open-loop settling of every run that leaves the
+                          band in 0.05-0.15 s (a band); the +-2.4 / +-4.8 V runs barely move
+                          (below 1 mm/s); Fig. 3 step: peak velocity 11 mm/s, overshoot
+                          16.25 %, settling 0.24 s, leaving saturation at about 0.08 s
 ========================  =========================================================
 
-The Coulomb/viscous split, ``J`` and ``R`` trade off against each other (only the time constant
-``J R / (Kb Kg)^2`` and the friction *at* the two terminal speeds are seen), so they are not all
-fitted: the report lists the fitted parameters with their standard errors, every target with its
-twin value, and the conditioning of the fit.
+Only a few combinations of the parameters are seen by these numbers (the thrust per volt
+``Ka Kg xi / (R p)`` against the carriage's inertia and friction, the back-EMF ``Kb Kg / p``):
+``J`` and a common scale of all forces trade off exactly, so ``J`` is held; the report lists the
+fitted parameters with their standard errors, the strongly correlated pairs, every target with
+its twin value and residual, and whether each target is met (:attr:`CalibrationReport.met`).
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ from .identify import rise_and_settling
 __all__ = ["CalibrationError", "Target", "PAPER_TARGETS", "OPEN_LOOP_VOLTAGES",
            "open_loop_runs", "OpenLoopRun", "ClosedLoopRun", "closed_loop", "StepMetrics",
            "step_metrics", "step_response", "twin_features", "calibrate", "CalibrationReport",
-           "STEP_GAIN", "BAND"]
+           "STEP_GAIN", "BAND", "LOW_VOLTAGES", "write_calibration", "FREE_DEFAULT"]
 
 #: The 12 open-loop voltages of Fig. 2b [V].
 OPEN_LOOP_VOLTAGES = (24.0, 19.2, 14.4, 9.6, 4.8, 2.4, -2.4, -4.8, -9.6, -14.4, -19.2, -24.0)
@@ -45,6 +48,10 @@ OPEN_LOOP_VOLTAGES = (24.0, 19.2, 14.4, 9.6, 4.8, 2.4, -2.4, -4.8, -9.6, -14.4, 
 STEP_GAIN = 1e5
 #: Static band of Fig. 2a [m/s].
 BAND = 2.5e-3
+#: The runs of Fig. 2b that barely move [V].
+LOW_VOLTAGES = (4.8, 2.4, -2.4, -4.8)
+#: "Barely moves": terminal speed below this [m/s] (under 10 % of the 24 V speed).
+LOW_SPEED = 1e-3
 
 
 class CalibrationError(StageError, ValueError):
@@ -77,6 +84,14 @@ class Target:
     where: str
     band: tuple[float, float] | None = None
 
+    def met(self, value: float, tol: float = 0.1) -> bool:
+        """Within ``tol`` (relative) of the paper's value; for a band: inside the band."""
+        if not math.isfinite(value):
+            return False
+        if self.band is not None:
+            return self.band[0] <= value <= self.band[1]
+        return abs(value - self.paper) <= tol * abs(self.paper)
+
     def residual(self, value: float) -> float:
         if not math.isfinite(value):
             return 1e3
@@ -93,9 +108,13 @@ PAPER_TARGETS: tuple[Target, ...] = (
            band=(0.05, 0.15)),
     Target("ol_settle_min", 0.10, "s", 0.005, "Sec. 4.1: 0.05-0.15 s (runs beyond 2.5 mm/s)",
            band=(0.05, 0.15)),
+    Target("ol_low_speed", LOW_SPEED / 2, "m/s", 0.1e-3,
+           "Fig. 2b: +-2.4 / +-4.8 V barely move (below 1 mm/s)", band=(0.0, LOW_SPEED)),
     Target("step_peak_velocity", 11e-3, "m/s", 0.3e-3, "Fig. 3"),
     Target("step_overshoot", 0.1625, "1", 0.01, "Fig. 3"),
     Target("step_settling", 0.24, "s", 0.01, "Fig. 3"),
+    Target("step_leaves_saturation", 0.08, "s", 0.004,
+           "Fig. 3: second-order (unsaturated) from about 0.08 s"),
 )
 
 
@@ -141,18 +160,27 @@ def open_loop_runs(stage: Any, params: Any = None, *, voltages: Sequence[float] 
     duration, dt : float
         Length and output interval of each run [s].
     """
-    from bondgraph import simulate
+    from .sim import make_plant_stepper
 
-    pv = stage.parameter_values(params)
-    t = np.arange(0.0, duration + dt / 2, dt)
+    p = stage.params if params is None else params
+    n = int(round(duration / dt))
+    t = np.arange(n + 1) * dt
+    names = stage.system.input_names
+    k_v = stage.system.state_names.index("motor.rotor.w")
+    to_v = p.screw_ratio / p.Kg
     out = []
     for V in voltages:
-        res = simulate(stage.system, (0.0, duration), inputs={stage.voltage_input: float(V),
-                                                              stage.load_input: 0.0},
-                       params=pv, t_eval=t, rtol=1e-7, atol=1e-10)
-        if res.t.size != t.size:
-            raise CalibrationError(f"open-loop run at {V} V failed: {res.message}")
-        v = res[stage.velocity_output]
+        # the compiled RK4 ticker of the closed loop (8 substeps per ms), open loop
+        st = make_plant_stepper(stage, dt, 8, p)
+        u = [float(V) if nm == stage.voltage_input else 0.0 for nm in names]
+        x = list(stage.initial_state(0.0, p))
+        v = np.empty(n + 1)
+        v[0] = 0.0
+        for k in range(n):
+            x = st.step_list(x, u)
+            v[k + 1] = x[k_v] * to_v
+        if not np.all(np.isfinite(v)):
+            raise CalibrationError(f"open-loop run at {V} V diverged; check the parameter set")
         v_end = float(np.mean(v[-20:]))
         t70, ts = rise_and_settling(t, v, v_end, rise=0.7, band=0.02)
         out.append(OpenLoopRun(float(V), t, v, v_end, t70, ts))
@@ -303,6 +331,8 @@ def twin_features(stage: Any, params: Any = None, *, runs: list[OpenLoopRun] | N
     settles = [r.settle for r in runs if abs(r.terminal) > BAND] or [math.nan]
     feats["ol_settle_max"] = max(settles) if all(map(math.isfinite, settles)) else math.nan
     feats["ol_settle_min"] = min(settles)
+    low = [abs(by_v[V].terminal) for V in LOW_VOLTAGES if V in by_v]
+    feats["ol_low_speed"] = max(low) if low else math.nan
     m = step_metrics(*_step_arrays(stage, params, step), step=1e-3)
     feats.update({"step_peak_velocity": m.peak_velocity, "step_overshoot": m.overshoot,
                   "step_settling": m.settling, "step_sse": m.steady_state_error,
@@ -340,24 +370,59 @@ class CalibrationReport:
     features: Mapping[str, float]
     initial_features: Mapping[str, float]
 
+    @property
+    def missed(self) -> tuple[str, ...]:
+        """Names of the targets the calibrated twin does not meet (10 %, or outside a band)."""
+        return tuple(t.name for t in self.targets if not t.met(self.features[t.name]))
+
+    @property
+    def met(self) -> bool:
+        """True when every target is met."""
+        return not self.missed
+
     def table(self) -> str:
-        """Markdown: the fitted parameters, then paper vs twin for every target."""
-        lines = ["### Fitted parameters", "", self.fit.table(), "",
-                 "### Targets", "",
-                 "| target | where | paper | twin before | twin after | within 10 % |",
-                 "| --- | --- | --- | --- | --- | --- |"]
+        """Markdown: the fitted parameters, correlated pairs, then every target with its twin
+        value before and after, its residual (in tolerances) and whether it is met."""
+        lines = ["### Fitted parameters", "", self.fit.table(), ""]
+        pairs = self.fit.correlated_pairs(0.9)
+        if pairs:
+            lines += ["Strongly correlated (not separately determined by these targets): "
+                      + ", ".join(f"{a} ~ {b} (r = {r:+.3f})" for a, b, r in pairs), ""]
+        lines += ["### Targets", "",
+                  "| target | where | paper | twin before | twin after | residual | met |",
+                  "| --- | --- | --- | --- | --- | --- | --- |"]
         for tg in self.targets:
             after = self.features[tg.name]
             before = self.initial_features[tg.name]
             paper = (f"{tg.band[0]:g}-{tg.band[1]:g}" if tg.band else f"{tg.paper:.4g}")
-            ok = (tg.band[0] * 0.9 <= after <= tg.band[1] * 1.1) if tg.band else (
-                abs(after - tg.paper) <= 0.1 * abs(tg.paper))
             lines.append(f"| {tg.name} | {tg.where} | {paper} {tg.unit} | {before:.4g} | "
-                         f"{after:.4g} | {'yes' if ok else 'no'} |")
+                         f"{after:.4g} | {tg.residual(after):+.2f} | "
+                         f"{'yes' if tg.met(after) else 'no'} |")
+        lines.append("")
+        lines.append("all targets met" if self.met else
+                     f"targets missed: {', '.join(self.missed)}")
         return "\n".join(lines)
 
 
-FREE_DEFAULT = ("Kb", "R", "b_pos", "b_neg")
+FREE_DEFAULT = ("Kb", "Ka", "R", "Fs_pos", "b_pos", "Fs_neg", "b_neg")
+
+#: Bounds of the parameters :func:`calibrate` can fit [their units].
+BOUNDS: Mapping[str, tuple[float, float]] = {
+    "Kb": (1e-3, 0.1), "Ka": (1e-3, 0.1), "R": (0.05, 30.0), "J": (1e-7, 1e-4),
+    "L": (1e-5, 1e-2), "Fs_pos": (1.0, 2e4), "Fs_neg": (1.0, 2e4), "b_pos": (0.0, 5e6),
+    "b_neg": (0.0, 5e6), "eta_g": (0.05, 1.0), "v_reg": (1e-6, 1e-3)}
+
+
+def flat_band(p: Any, band: float = BAND) -> Any:
+    """``p`` with the flat static band of Fig. 2a: ``friction_exponent = 0``, band edge
+    ``vs = band`` and ``Fc = Fs - b * band`` per direction (``b`` lowered if that would make
+    ``Fc`` negative)."""
+    upd: dict[str, float] = {"friction_exponent": 0.0}
+    for tag in ("pos", "neg"):
+        fs, b = getattr(p, f"Fs_{tag}"), getattr(p, f"b_{tag}")
+        b = min(b, fs / band)
+        upd.update({f"vs_{tag}": band, f"b_{tag}": b, f"Fc_{tag}": fs - b * band})
+    return p.with_values(upd)
 
 
 def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
@@ -368,35 +433,47 @@ def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
     Parameters
     ----------
     initial : StageParams, optional
-        Starting set (default :data:`stages.params.CALIBRATED`, i.e. the last calibration or
-        the hand estimate).
+        Starting set (default :data:`stages.params.CALIBRATED`); it is given the flat static
+        band of Fig. 2a first (:func:`flat_band`).
     free : sequence of str
-        Parameter names to fit (``Kb`` also sets ``Ka``; a fitted ``b_*`` keeps the static band
-        flat by setting ``Fs_* = Fc_* + b_* * 2.5 mm/s``).
+        Parameter names to fit (from :data:`BOUNDS`); a fitted ``Fs_*`` or ``b_*`` keeps the
+        band flat by setting ``Fc_* = Fs_* - b_* * 2.5 mm/s``.
     targets : sequence of Target
         Numbers to fit (default :data:`PAPER_TARGETS`).
     max_nfev : int
-        Budget of twin evaluations (each: 12 open-loop runs and one closed-loop step).
+        Budget of optimiser steps (each: 12 open-loop runs and one closed-loop step, plus one
+        per free parameter for the Jacobian).
     progress : bool
         Show a progress bar.
 
     Returns
     -------
     CalibrationReport
+        ``report.met`` says whether every target is met; ``report.table()`` prints them.
+
+    Examples
+    --------
+    >>> from stages.calibrate import PAPER_TARGETS, Target
+    >>> [t.name for t in PAPER_TARGETS][:2]
+    ['v_term_+24', 'v_term_-24']
+    >>> Target("x", 1.0, "s", 0.1, "here").met(1.05)
+    True
     """
     from .model import build_stage
     from .params import CALIBRATED
 
-    p0 = CALIBRATED if initial is None else initial
+    if not (isinstance(max_nfev, int) and not isinstance(max_nfev, bool) and max_nfev >= 1):
+        raise CalibrationError(f"calibrate: max_nfev must be a positive integer, got "
+                               f"{max_nfev!r}")
+    bad = [n for n in free if n not in BOUNDS]
+    if bad or not free:
+        raise CalibrationError(f"calibrate: cannot fit {', '.join(map(repr, bad)) or 'nothing'};"
+                               f" choose from {', '.join(BOUNDS)}")
+    p0 = flat_band(CALIBRATED if initial is None else initial)
     stage = build_stage(p0)
-    bounds = {"Kb": (0.01, 0.05), "R": (0.2, 30.0), "b_pos": (0.0, 1e6), "b_neg": (0.0, 1e6),
-              "Fc_pos": (0.0, 5e3), "Fc_neg": (0.0, 5e3), "J": (1e-7, 1e-4), "L": (1e-5, 1e-2)}
     specs = []
     for n in free:
-        if n not in bounds:
-            raise CalibrationError(f"calibrate: cannot fit {n!r}; choose from "
-                                   f"{', '.join(bounds)}")
-        lo, hi = bounds[n]
+        lo, hi = BOUNDS[n]
         v0 = float(getattr(p0, n))
         specs.append(FreeParameter(n, min(max(v0, lo), hi), lo, hi, p0.info[n].unit,
                                    p0.info[n].description))
@@ -404,11 +481,12 @@ def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
 
     def params_of(vals: Mapping[str, float]) -> Any:
         upd = dict(vals)
-        if "Kb" in upd:
-            upd["Ka"] = upd["Kb"]
         for tag in ("pos", "neg"):
-            fc = upd.get(f"Fc_{tag}", getattr(p0, f"Fc_{tag}"))
-            upd[f"Fs_{tag}"] = fc + upd.get(f"b_{tag}", getattr(p0, f"b_{tag}")) * BAND
+            fs = upd.get(f"Fs_{tag}", getattr(p0, f"Fs_{tag}"))
+            b = upd.get(f"b_{tag}", getattr(p0, f"b_{tag}"))
+            b = min(b, fs / BAND)
+            upd[f"b_{tag}"] = b
+            upd[f"Fc_{tag}"] = fs - b * BAND
         return p0.with_values(upd)
 
     def residuals(vals: dict[str, float]) -> np.ndarray:
@@ -427,17 +505,9 @@ def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
         f"{t.name}={t.paper:g} {t.unit}" if t.band is None else
         f"{t.name} in {t.band[0]:g}-{t.band[1]:g} {t.unit}" for t in targets)
         + f" (residual RMS {fit.residual_rms:.3g} tolerances)")
-    upd: dict[str, float] = {}
-    for fp in fit.parameters:
-        upd[fp.name] = fp.value
-    pf_named = pf.with_values(upd, name="calibrated", fitted_to=note)
-    info_extra: dict[str, float] = {}
-    if "Kb" in upd:
-        info_extra["Ka"] = upd["Kb"]
-    pf_named = pf_named.with_values(info_extra, fitted_to="stage-twin calibrate: equal to the "
-                                    "fitted Kb (energy-consistent motor)") if info_extra else pf_named
-    fs = {f"Fs_{t}": getattr(pf_named, f"Fs_{t}") for t in ("pos", "neg")}
-    pf_named = pf_named.with_values(fs, fitted_to="stage-twin calibrate: Fc + b * 2.5 mm/s, so "
+    pf_named = pf.with_values(fit.values, name="calibrated", fitted_to=note)
+    fc = {f"Fc_{t}": getattr(pf_named, f"Fc_{t}") for t in ("pos", "neg")}
+    pf_named = pf_named.with_values(fc, fitted_to="stage-twin calibrate: Fs - b * 2.5 mm/s, so "
                                     "the curve is flat for |v| < 2.5 mm/s (Fig. 2a)")
     return CalibrationReport(pf_named, fit, targets, after, before)
 

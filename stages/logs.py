@@ -11,7 +11,11 @@ metadata (never evaluated)::
     0.001,24.0,3,1.52
 
 ``time``, ``voltage`` and ``counts`` are required, ``current`` is optional; columns may come in any
-order. Reading checks every cell and reports the first problem by line and column, with the fix:
+order. A header without a unit (``time,voltage,counts``) is read in the default unit of its
+column (:data:`COLUMNS`: time [s], voltage [V], counts [-], current [A]). Other column names are
+mapped with ``columns={"time": "t", "voltage": "u", "counts": "enc"}`` (or the CLI's
+``--columns time=t,voltage=u,counts=enc``, :func:`parse_columns`); with a mapping, columns it
+does not name are ignored. Reading checks every cell and reports the first problem by line and column, with the fix:
 a missing or unknown column, a wrong unit, a non-numeric or non-finite cell, a non-integer count,
 or time that does not increase strictly.
 """
@@ -30,7 +34,8 @@ import numpy as np
 
 from .errors import StageError
 
-__all__ = ["StageLog", "LogFormatError", "read_log", "write_log", "COLUMNS", "MAGIC"]
+__all__ = ["StageLog", "LogFormatError", "read_log", "write_log", "COLUMNS", "MAGIC",
+           "parse_columns"]
 
 MAGIC = "# stage-twin log v1"
 
@@ -164,34 +169,77 @@ def write_log(path: str | os.PathLike[str], log: StageLog) -> Path:
     return path
 
 
-def _parse_header(cells: list[str], where: str, lineno: int) -> list[str]:
-    names: list[str] = []
+def parse_columns(text: str) -> dict[str, str]:
+    """Parse a column mapping ``"time=t,voltage=u,counts=enc"`` into ``{role: header name}``.
+
+    Examples
+    --------
+    >>> parse_columns("time=t, voltage=u,counts=enc")
+    {'time': 't', 'voltage': 'u', 'counts': 'enc'}
+    """
+    out: dict[str, str] = {}
+    for item in str(text).split(","):
+        if not item.strip():
+            continue
+        if "=" not in item:
+            raise LogFormatError(f"column mapping {item.strip()!r} has no '='; write "
+                                 "role=name, e.g. time=t,voltage=u,counts=enc")
+        role, name = (x.strip() for x in item.split("=", 1))
+        role = role.lower()
+        if role not in COLUMNS:
+            raise LogFormatError(f"column mapping: {role!r} is not a log column; roles: "
+                                 f"{', '.join(COLUMNS)}")
+        if not name:
+            raise LogFormatError(f"column mapping: {role}= names no column; write {role}=NAME")
+        if role in out:
+            raise LogFormatError(f"column mapping: {role!r} is mapped twice")
+        out[role] = name
+    if not out:
+        raise LogFormatError("column mapping is empty; write e.g. time=t,voltage=u,counts=enc")
+    return out
+
+
+def _parse_header(cells: list[str], where: str, lineno: int,
+                  columns: Mapping[str, str] | None = None) -> list[str | None]:
+    """Role of each column (None: ignored, only with a mapping)."""
+    by_name = {v.strip().lower(): k for k, v in (columns or {}).items()}
+    names: list[str | None] = []
     for j, cell in enumerate(cells, start=1):
         text = cell.strip()
-        if "[" not in text or not text.endswith("]"):
-            raise LogFormatError(f"{where}:{lineno}: column {j} header {text!r} has no unit; "
-                                 "write it as 'name [unit]', e.g. 'time [s]'")
-        name, unit = text[:-1].split("[", 1)
-        name, unit = name.strip().lower(), unit.strip()
-        if name not in COLUMNS:
+        if "[" in text and text.endswith("]"):
+            name, unit = text[:-1].split("[", 1)
+            name, unit = name.strip().lower(), unit.strip()
+        else:
+            name, unit = text.lower(), None
+        role = by_name.get(name, None if columns else name)
+        if role is None:
+            names.append(None)
+            continue
+        if role not in COLUMNS:
             raise LogFormatError(f"{where}:{lineno}: column {j} {name!r} is not a log column; "
-                                 f"allowed: {', '.join(f'{c} [{u}]' for c, (u, _) in COLUMNS.items())}")
-        want = COLUMNS[name][0]
-        if unit != want:
+                                 f"allowed: {', '.join(f'{c} [{u}]' for c, (u, _) in COLUMNS.items())}"
+                                 "; map your names with columns= (CLI: --columns "
+                                 "time=t,voltage=u,counts=enc)")
+        want = COLUMNS[role][0]
+        if unit is not None and unit != want:
             raise LogFormatError(f"{where}:{lineno}: column {j} {name!r} is in [{unit}] but must "
                                  f"be in [{want}]; convert the column and fix the header")
-        if name in names:
-            raise LogFormatError(f"{where}:{lineno}: column {j} {name!r} appears twice")
-        names.append(name)
+        if role in names:
+            raise LogFormatError(f"{where}:{lineno}: column {j} {role!r} appears twice")
+        names.append(role)
     missing = [c for c, (_, req) in COLUMNS.items() if req and c not in names]
     if missing:
+        hint = (f"the mapping names {', '.join(f'{k}={v}' for k, v in columns.items())}"
+                if columns else "map your names with columns= (CLI: --columns "
+                "time=t,voltage=u,counts=enc)")
         raise LogFormatError(f"{where}:{lineno}: missing column(s) "
                              f"{', '.join(f'{c} [{COLUMNS[c][0]}]' for c in missing)}; the header "
-                             f"has {', '.join(names)}")
+                             f"has {', '.join(c.strip() for c in cells)}; {hint}")
     return names
 
 
-def read_log(path: str | os.PathLike[str], *, name: str | None = None) -> StageLog:
+def read_log(path: str | os.PathLike[str], *, name: str | None = None,
+             columns: Mapping[str, str] | str | None = None) -> StageLog:
     """Read a CSV log written by :func:`write_log` or by the hardware logger.
 
     Parameters
@@ -200,6 +248,18 @@ def read_log(path: str | os.PathLike[str], *, name: str | None = None) -> StageL
         The CSV file.
     name : str, optional
         Label of the log; default the file name.
+    columns : mapping or str, optional
+        Header name of each role in this file, ``{"time": "t", "voltage": "u", "counts":
+        "enc"}`` (or the text form of :func:`parse_columns`); unmapped columns are ignored.
+        Headers without ``[unit]`` are read in the role's default unit (:data:`COLUMNS`).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "run.csv"
+    >>> _ = f.write_text("t,u,enc,temp\\n0,24,0,20\\n0.001,24,3,20\\n")
+    >>> read_log(f, columns="time=t,voltage=u,counts=enc").counts.tolist()
+    [0, 3]
 
     Raises
     ------
@@ -214,8 +274,10 @@ def read_log(path: str | os.PathLike[str], *, name: str | None = None) -> StageL
         raise LogFormatError(f"{where}: cannot read the log: {exc.strerror}") from None
     except UnicodeDecodeError:
         raise LogFormatError(f"{where}: not a text file; logs are UTF-8 CSV") from None
+    if isinstance(columns, str):
+        columns = parse_columns(columns)
     meta: dict[str, str] = {}
-    header: list[str] | None = None
+    header: list[str | None] | None = None
     cols: dict[str, list[float]] = {}
     header_line = 0
     for lineno, row in enumerate(csv.reader(io.StringIO(text)), start=1):
@@ -230,14 +292,16 @@ def read_log(path: str | os.PathLike[str], *, name: str | None = None) -> StageL
                     meta[k.strip()] = v.strip()
             continue
         if header is None:
-            header = _parse_header(row, where, lineno)
+            header = _parse_header(row, where, lineno, columns)
             header_line = lineno
-            cols = {c: [] for c in header}
+            cols = {c: [] for c in header if c is not None}
             continue
         if len(row) != len(header):
             raise LogFormatError(f"{where}:{lineno}: {len(row)} cells but the header (line "
                                  f"{header_line}) has {len(header)} columns")
         for j, (cname, cell) in enumerate(zip(header, row), start=1):
+            if cname is None:
+                continue
             try:
                 val = float(cell)
             except ValueError:

@@ -45,7 +45,6 @@ def _write(tmp_path: Path, text: str) -> Path:
     ("time [s],voltage [V]\n0,1\n", r"bad.csv:1: missing column\(s\) counts \[-\]"),
     ("time [s],voltage [mV],counts [-]\n0,1,0\n",
      r"bad.csv:1: column 2 'voltage' is in \[mV\] but must be in \[V\]"),
-    ("time,voltage [V],counts [-]\n0,1,0\n", r"bad.csv:1: column 1 header 'time' has no unit"),
     ("time [s],voltage [V],counts [-],speed [m/s]\n0,1,0,0\n",
      r"column 4 'speed' is not a log column"),
     ("# c\ntime [s],voltage [V],counts [-]\n0,1,0\n0.001,nan,1\n",
@@ -80,3 +79,25 @@ def test_in_memory_logs_are_checked_too() -> None:
     log = _log()
     with pytest.raises(ValueError):
         log.t[0] = 5.0  # arrays are read-only: a log is a value
+
+
+def test_unitless_headers_read_in_the_default_units(tmp_path) -> None:
+    f = tmp_path / "plain.csv"
+    f.write_text("time,voltage,counts\n0,24,0\n0.001,24,5\n0.002,24,11\n")
+    log = read_log(f)
+    assert log.t.tolist() == [0.0, 0.001, 0.002] and log.counts.tolist() == [0, 5, 11]
+
+
+def test_column_mapping_in_python_and_text(tmp_path) -> None:
+    from stages.logs import parse_columns
+    f = tmp_path / "user.csv"
+    f.write_text("enc,t [s],u [V],temperature [degC]\n0,0,-12,21\n-4,0.001,-12,21\n")
+    for cols in ({"time": "t", "voltage": "u", "counts": "enc"}, "time=t,voltage=u,counts=enc"):
+        log = read_log(f, columns=cols)
+        assert log.voltage.tolist() == [-12.0, -12.0] and log.counts.tolist() == [0, -4]
+    with pytest.raises(LogFormatError, match="missing column\\(s\\) counts .*the mapping names"):
+        read_log(f, columns={"time": "t", "voltage": "u"})
+    with pytest.raises(LogFormatError, match="'speed' is not a log column"):
+        parse_columns("speed=v")
+    with pytest.raises(LogFormatError, match="has no '='"):
+        parse_columns("time")

@@ -60,7 +60,7 @@ def test_band_targets_have_zero_residual_inside() -> None:
     assert tg.residual(0.07) == 0.0 and tg.residual(0.16) == pytest.approx(1.0)
     assert {t.name for t in PAPER_TARGETS} >= {"v_term_+24", "step_overshoot"}
     # the calibrated set records what it was fitted to
-    assert "stage-twin calibrate" in CALIBRATED.info["R"].fitted_to
+    assert "PAPER_TARGETS" in CALIBRATED.info["R"].fitted_to
 
 
 def test_cli_identify_on_logs_and_errors(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
