@@ -56,6 +56,8 @@ class Drive:
         Screw lead, carriage travel per screw turn [m].
     counts_per_rev : int
         Encoder counts per *motor* revolution (500 PPR x 4 = 2000) [-].
+    eta_g : float
+        Driving efficiency of the gear [-] (Eq. (5) then gives ``eta_g Ka Kg i``); default 1.
     """
 
     Ka: float
@@ -64,9 +66,10 @@ class Drive:
     R: float
     lead: float
     counts_per_rev: int = 2000
+    eta_g: float = 1.0
 
     def __post_init__(self) -> None:
-        for n in ("Ka", "Kb", "Kg", "R", "lead", "counts_per_rev"):
+        for n in ("Ka", "Kb", "Kg", "R", "lead", "counts_per_rev", "eta_g"):
             v = getattr(self, n)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise IdentificationError(f"Drive: {n} must be a positive number, got {v!r}")
@@ -75,7 +78,7 @@ class Drive:
     def from_params(cls, params: Any, counts_per_rev: int = 2000) -> "Drive":
         """The drive of a :class:`~stages.params.StageParams` (its Ka, Kb, Kg, R and lead)."""
         return cls(float(params.Ka), float(params.Kb), float(params.Kg), float(params.R),
-                   float(params.lead), counts_per_rev)
+                   float(params.lead), counts_per_rev, float(getattr(params, "eta_g", 1.0)))
 
     @property
     def metres_per_count(self) -> float:
@@ -90,7 +93,7 @@ class Drive:
     def torque(self, voltage: Any, velocity: Any) -> np.ndarray:
         """Eq. (5): torque at the screw [N*m] from voltage [V] and carriage velocity [m/s]."""
         w_screw = np.asarray(velocity, dtype=float) * self.screw_rad_per_metre
-        return self.Ka * self.Kg * (np.asarray(voltage, dtype=float)
+        return self.eta_g * self.Ka * self.Kg * (np.asarray(voltage, dtype=float)
                                     - self.Kb * self.Kg * w_screw) / self.R
 
 
@@ -193,6 +196,40 @@ class RunAnalysis:
     torque: np.ndarray = field(repr=False)
 
 
+def _segment(log: StageLog, move_counts: int) -> tuple[int, str]:
+    """Start of the constant-voltage part of a run and its kind (``"constant"`` / ``"ramp"``).
+
+    A run may hold any lead-in (typically 0 V at rest) before its voltage step; the constant
+    part is the final stretch within ``max(2 %, 0.05 V)`` of the final level. A run whose final
+    level holds for less than a third of it is a ramp if its voltage sweeps monotonically,
+    otherwise an error naming the run.
+    """
+    V = np.asarray(log.voltage, dtype=float)
+    n = V.size
+    v_end = float(np.median(V[-max(3, n // 20):]))
+    tol = max(0.02 * abs(v_end), 0.05)
+    off = np.flatnonzero(np.abs(V - v_end) > tol)
+    k0 = int(off[-1]) + 1 if off.size else 0
+    if n - k0 >= max(n // 3, 20):
+        lead = log.counts[:k0 + 1] - log.counts[0]
+        if k0 > 0 and int(np.max(np.abs(lead))) > move_counts:
+            raise IdentificationError(
+                f"run {log.name!r}: the carriage moves during the lead-in before the step at "
+                f"t = {log.t[k0]:.4g} s; start each constant-voltage run from rest")
+        return k0, "constant"
+    dV = np.diff(V)
+    sgn = 1.0 if V[-1] >= V[0] else -1.0
+    span = float(np.ptp(V))
+    if span > 0.05 and np.all(sgn * dV >= -tol) and np.sum(np.abs(dV) > 1e-12) > n // 4:
+        return 0, "ramp"
+    levels = np.unique(np.round(V, 2))
+    raise IdentificationError(
+        f"run {log.name!r}: the voltage is not constant after its step (it takes "
+        f"{levels.size} levels between {V.min():+.3g} and {V.max():+.3g} V; the final level "
+        f"{v_end:+.3g} V holds for {n - k0} of {n} samples); a constant-voltage run holds one "
+        "level after its lead-in: split the log into runs, or give a slow monotonic ramp")
+
+
 def analyse_run(log: StageLog, drive: Drive, *, steady_fraction: float = 0.35,
                 move_counts: int = 8, lam: float | None = None) -> RunAnalysis:
     """Analyse one constant-voltage (or ramp) run.
@@ -200,44 +237,51 @@ def analyse_run(log: StageLog, drive: Drive, *, steady_fraction: float = 0.35,
     Parameters
     ----------
     log : StageLog
-        The run, starting at rest.
+        The run: at rest, any lead-in (e.g. 0 V), then one constant voltage (or a slow ramp).
+        The lead-in is cut at the step: times are measured from the step.
     drive : Drive
         Motor, gear and encoder constants.
     steady_fraction : float
-        Final fraction of the run averaged for the terminal velocity and torque.
+        Final fraction of the constant part averaged for the terminal velocity and torque.
     move_counts : int
         Counts of travel above which the carriage is taken to have moved (above the noise).
     lam : float, optional
         Spline smoothing parameter (default: see :func:`smooth_velocity`).
+
+    Raises
+    ------
+    IdentificationError
+        The voltage is neither one level after a lead-in nor a monotonic ramp (the message
+        names the run), or the carriage moves before the step.
     """
     if not 0 < steady_fraction < 1:
         raise IdentificationError("steady_fraction must be in (0, 1)")
-    c = log.counts - log.counts[0]
+    k0, kind = _segment(log, move_counts)
+    tt = log.t[k0:] - log.t[k0]
+    c = log.counts[k0:] - log.counts[k0]
     x = c * drive.metres_per_count
-    V = log.voltage
-    span = float(np.ptp(V))
-    ramp = span > 0.05 * max(float(np.max(np.abs(V))), 1e-9) and span > 0.05
+    V = log.voltage[k0:]
     moved = int(np.max(np.abs(c))) > move_counts
     if not moved:
-        zero = np.zeros_like(log.t)
+        zero = np.zeros_like(tt)
         return RunAnalysis(log.name, float(np.mean(V)), "stationary", 0.0,
                            float(np.mean(drive.torque(V, 0.0))), math.nan, math.nan, math.nan,
-                           log.t, x, zero, drive.torque(V, zero))
-    xs, v = smooth_velocity(log.t, x, lam)
+                           tt, x, zero, drive.torque(V, zero))
+    xs, v = smooth_velocity(tt, x, lam)
     T = drive.torque(V, v)
-    if ramp:
+    if kind == "ramp":
         k_move = int(np.flatnonzero(np.abs(c) > move_counts)[0])
         still = np.flatnonzero(np.abs(c[:k_move]) <= 1)
-        k0 = int(still[-1]) if still.size else 0
-        t_break = float(log.t[k0])
-        return RunAnalysis(log.name, float(V[k0]), "ramp", math.nan, math.nan,
-                           float(drive.torque(V[k0], 0.0)), math.nan, t_break, log.t, xs, v, T)
-    n0 = int(round((1 - steady_fraction) * log.n))
+        k1 = int(still[-1]) if still.size else 0
+        t_break = float(tt[k1])
+        return RunAnalysis(log.name, float(V[k1]), "ramp", math.nan, math.nan,
+                           float(drive.torque(V[k1], 0.0)), math.nan, t_break, tt, xs, v, T)
+    n0 = int(round((1 - steady_fraction) * tt.size))
     v_end = float(np.mean(v[n0:]))
     T_end = float(np.mean(T[n0:]))
-    t_rise, t_settle = rise_and_settling(log.t, v, v_end)
+    t_rise, t_settle = rise_and_settling(tt, v, v_end)
     return RunAnalysis(log.name, float(np.mean(V)), "moving", v_end, T_end, math.nan,
-                       t_rise, t_settle, log.t, xs, v, T)
+                       t_rise, t_settle, tt, xs, v, T)
 
 
 @dataclass(frozen=True)
@@ -257,6 +301,14 @@ class DirectionFriction:
         (NaN where no such run).
     n_points : int
         Terminal points used for the viscous line.
+    static_stderr, coulomb_stderr, viscous_stderr : float
+        Standard errors [same units]; NaN where the data give none (then ``notes`` says why).
+        For the static level from a bracket it is the bracket's half-width / sqrt(3) (a
+        uniform distribution over the bracket).
+    coulomb_viscous_correlation : float
+        Correlation of the Coulomb intercept and the viscous slope estimates [-].
+    notes : tuple of str
+        What the data could not determine, and which experiment would.
     """
 
     static: float
@@ -264,6 +316,19 @@ class DirectionFriction:
     viscous: float
     static_bracket: tuple[float, float] = (math.nan, math.nan)
     n_points: int = 0
+    static_stderr: float = math.nan
+    coulomb_stderr: float = math.nan
+    viscous_stderr: float = math.nan
+    coulomb_viscous_correlation: float = math.nan
+    notes: tuple[str, ...] = ()
+
+    @property
+    def band_edge(self) -> float:
+        """Speed where the viscous line reaches the static level, ``(Ts - Tc) / b`` [m/s]
+        (the edge of the flat static band of Fig. 2a); NaN if not determined."""
+        if not (math.isfinite(self.static) and self.viscous > 0):
+            return math.nan
+        return (self.static - self.coulomb) / self.viscous
 
     def torque(self, speed: Any) -> np.ndarray:
         """Friction magnitude at carriage speed ``|v|`` [m/s] above the band [N*m]."""
@@ -300,7 +365,8 @@ class FrictionIdentification:
         for d, sgn in ((self.positive, 1.0), (self.negative, -1.0)):
             sel = sgn * v > 0
             sp = np.abs(v[sel])
-            flat = max(d.static, float(d.torque(self.band)))
+            edge = float(d.torque(self.band))
+            flat = max(d.static, edge) if math.isfinite(d.static) else edge
             out[sel] = sgn * np.where(sp < self.band, flat, d.torque(sp))
         return out
 
@@ -320,17 +386,78 @@ class FrictionIdentification:
         out: dict[str, float] = {}
         for tag, d in (("pos", self.positive), ("neg", self.negative)):
             out[f"Fc_{tag}"] = k * d.coulomb
-            out[f"Fs_{tag}"] = k * max(d.static, d.coulomb)
+            out[f"Fs_{tag}"] = k * d.static   # NaN when not determined (see notes)
             out[f"b_{tag}"] = k * d.viscous
         return out
 
+    def carriage_stderr(self, screw_ratio: float, efficiency: float) -> dict[str, float]:
+        """Standard errors of :meth:`carriage_forces` [N, N, N*s/m] (NaN: not available)."""
+        k = efficiency / screw_ratio
+        out: dict[str, float] = {}
+        for tag, d in (("pos", self.positive), ("neg", self.negative)):
+            out[f"Fc_{tag}"] = k * d.coulomb_stderr
+            out[f"Fs_{tag}"] = k * d.static_stderr
+            out[f"b_{tag}"] = k * d.viscous_stderr
+        return out
+
+    @property
+    def notes(self) -> tuple[str, ...]:
+        """What the data could not determine and which experiment would, both directions."""
+        return self.positive.notes + self.negative.notes
+
+    def identifiability(self, threshold: float = 0.9) -> tuple[str, ...]:
+        """Concrete warnings: which identified values correlate strongly, and why."""
+        out = []
+        for label, tag, d in (("positive", "pos", self.positive),
+                              ("negative", "neg", self.negative)):
+            r = d.coulomb_viscous_correlation
+            if math.isfinite(r) and abs(r) >= threshold:
+                sp = sorted(abs(x.terminal_velocity) for x in self.runs if x.kind == "moving"
+                            and (x.terminal_velocity > self.band if tag == "pos"
+                                 else -x.terminal_velocity > self.band))
+                out.append(f"{label} direction: Fc_{tag} and b_{tag} correlate (r = {r:+.3f}): "
+                           f"the terminal points span {sp[0] * 1e3:.2f}-{sp[-1] * 1e3:.2f} mm/s, "
+                           "far from v = 0; runs ending just beyond the band separate them")
+        return tuple(out)
+
+    def report(self, params: Any) -> str:
+        """Markdown: the identified values at the carriage with standard errors, band edges,
+        correlations, notes, and each run."""
+        f = self.carriage_forces(params.screw_ratio, params.xi)
+        e = self.carriage_stderr(params.screw_ratio, params.xi)
+        lines = [self.table(), "", "At the carriage (screw ratio and efficiency of the "
+                 "parameter set):", "", "| value | identified | std. error | unit |",
+                 "| --- | --- | --- | --- |"]
+        for k in ("Fs_pos", "Fc_pos", "b_pos", "Fs_neg", "Fc_neg", "b_neg"):
+            unit = "N*s/m" if k.startswith("b") else "N"
+            val = "not determined" if not math.isfinite(f[k]) else f"{f[k]:.4g}"
+            se = "n/a" if not math.isfinite(e[k]) else f"{e[k]:.2g}"
+            lines.append(f"| {k} | {val} | {se} | {unit} |")
+        for label, d in (("positive", self.positive), ("negative", self.negative)):
+            be = d.band_edge
+            lines.append(f"\n{label} band edge (viscous line meets the breakaway level): "
+                         + ("not determined" if not math.isfinite(be) else f"{be * 1e3:.2f} mm/s"))
+        for w in self.identifiability() + self.notes:
+            lines.append(f"\nnote: {w}")
+        lines.append("\nruns:")
+        for r in self.runs:
+            lines.append(f"  {r.name}: {r.kind}, V = {r.voltage:+.2f} V, v_end = "
+                         f"{r.terminal_velocity * 1e3:+.3f} mm/s, t70 = {r.t_rise:.3f} s, "
+                         f"settle = {r.t_settle:.3f} s")
+        return "\n".join(lines)
+
     def table(self) -> str:
         """Markdown table of the identified parameters."""
+        def pm(v: float, se: float) -> str:
+            if not math.isfinite(v):
+                return "not determined"
+            return f"{v:.4g}" + (f" +- {se:.2g}" if math.isfinite(se) else "")
         rows = ["| direction | static [N*m] | Coulomb [N*m] | viscous [N*m*s/m] | points |",
                 "| --- | --- | --- | --- | --- |"]
         for name, d in (("positive", self.positive), ("negative", self.negative)):
-            rows.append(f"| {name} | {d.static:.4g} | {d.coulomb:.4g} | {d.viscous:.4g} | "
-                        f"{d.n_points} |")
+            rows.append(f"| {name} | {pm(d.static, d.static_stderr)} | "
+                        f"{pm(d.coulomb, d.coulomb_stderr)} | {pm(d.viscous, d.viscous_stderr)} "
+                        f"| {d.n_points} |")
         return "\n".join(rows)
 
     def plot(self, ax: Any = None, *, samples: bool = True) -> Any:
@@ -365,14 +492,66 @@ class FrictionIdentification:
         return ax
 
 
-def _line(vs: np.ndarray, Ts: np.ndarray, where: str) -> tuple[float, float]:
-    if vs.size < 2:
+def _line(vs: np.ndarray, Ts: np.ndarray, volts: np.ndarray, where: str
+          ) -> tuple[float, float, float, float, float, tuple[str, ...]]:
+    """Least-squares line ``T = c0 + b v``: values, standard errors, correlation, notes."""
+    distinct = np.unique(np.round(volts, 2))
+    if distinct.size < 2:
+        got = ("no run" if vs.size == 0 else
+               f"{vs.size} run(s), all at {distinct[0]:+g} V")
         raise IdentificationError(
-            f"{where}: {vs.size} steady run(s) above the static band; at least 2 at different "
-            "voltages are needed for the viscous line (add runs at higher voltages)")
+            f"{where}: {vs.size} steady run(s) above the static band ({got}); the viscous line "
+            "needs runs at 2 or more distinct voltages that end beyond the band (add runs at "
+            "other, higher voltages)")
     A = np.column_stack([np.ones_like(vs), vs])
     (c0, b), *_ = np.linalg.lstsq(A, Ts, rcond=None)
-    return float(c0), float(b)
+    notes: tuple[str, ...] = ()
+    n = vs.size
+    if n > 2:
+        rss = float(np.sum((Ts - A @ np.array([c0, b])) ** 2))
+        cov = rss / (n - 2) * np.linalg.inv(A.T @ A)
+        se0, seb = float(np.sqrt(cov[0, 0])), float(np.sqrt(cov[1, 1]))
+        r = float(cov[0, 1] / (se0 * seb)) if se0 > 0 and seb > 0 else math.nan
+    else:
+        se0 = seb = math.nan
+        d = A / np.linalg.norm(A, axis=0)
+        cov_shape = np.linalg.inv(d.T @ d)
+        r = float(cov_shape[0, 1] / math.sqrt(cov_shape[0, 0] * cov_shape[1, 1]))
+        notes = (f"{where}: 2 terminal points: no standard errors for the viscous line (add a "
+                 "run at a third voltage)",)
+    return float(c0), float(b), se0, seb, r, notes
+
+
+def _static(runs: Sequence[RunAnalysis], drive: Drive, sgn: float, label: str
+            ) -> tuple[float, float, tuple[float, float], tuple[str, ...]]:
+    """Breakaway torque of one direction from what the runs hold."""
+    rest = [sgn * r.terminal_torque for r in runs
+            if r.kind == "stationary" and sgn * r.voltage > 0]
+    moving0 = [sgn * float(drive.torque(r.voltage, 0.0)) for r in runs
+               if r.kind == "moving" and sgn * r.terminal_velocity > 0]
+    lo = max(rest) if rest else math.nan
+    hi = min(moving0) if moving0 else math.nan
+    ramps = [sgn * r.breakaway_torque for r in runs if r.kind == "ramp" and sgn * r.voltage > 0]
+    if ramps:
+        se = float(np.std(ramps, ddof=1) / math.sqrt(len(ramps))) if len(ramps) > 1 else math.nan
+        note = () if len(ramps) > 1 else (f"{label}: one ramp: no standard error for the "
+                                          "breakaway (repeat the ramp)",)
+        return float(np.median(ramps)), se, (lo, hi), note
+    if math.isfinite(lo) and math.isfinite(hi):
+        if lo > hi:
+            raise IdentificationError(
+                f"{label}: a run at rest needs more torque ({lo:.4g} N*m) than a run that moved "
+                f"({hi:.4g} N*m); the runs contradict each other (check the voltages' signs "
+                "and the drive constants)")
+        return 0.5 * (lo + hi), (hi - lo) / (2 * math.sqrt(3)), (lo, hi), ()
+    if math.isfinite(hi):
+        why = (f"{label}: breakaway not determined: every run moved (the lowest, at "
+               f"{hi:.4g} N*m, is only an upper bound); add a constant-voltage run that does not "
+               "move the carriage, or a slow ramp from rest")
+    else:
+        why = (f"{label}: breakaway not determined: no run moved that way (the largest torque "
+               f"at rest, {lo:.4g} N*m, is only a lower bound); add runs at higher voltages")
+    return math.nan, math.nan, (lo, hi), (why,)
 
 
 def identify_friction(logs: Sequence[StageLog], drive: Drive, *, band: float = 2.5e-3,
@@ -383,8 +562,9 @@ def identify_friction(logs: Sequence[StageLog], drive: Drive, *, band: float = 2
     Parameters
     ----------
     logs : sequence of StageLog
-        Runs from rest: constant voltages of both signs (the paper uses +-24, 19.2, 14.4, 9.6,
-        4.8, 2.4 V), optionally low voltages that do not move the carriage and slow ramps.
+        Runs from rest, in any order, voltages repeated or not: each holds any lead-in (e.g.
+        0 V) and then one constant voltage (the paper uses +-24, 19.2, 14.4, 9.6, 4.8, 2.4 V),
+        or is a slow ramp. Low voltages that do not move the carriage bracket the breakaway.
     drive : Drive
         Motor constants and kinematics for Eq. (5).
     band : float
@@ -396,37 +576,43 @@ def identify_friction(logs: Sequence[StageLog], drive: Drive, *, band: float = 2
     Returns
     -------
     FrictionIdentification
+        Per direction the static (breakaway) level, the Coulomb intercept and the viscous slope
+        with standard errors; ``notes`` lists what the data could not determine (e.g. a
+        breakaway without a run at rest: NaN, never a silent substitute) and the experiment
+        that would.
+
+    Raises
+    ------
+    IdentificationError
+        No logs; a run whose voltage is neither constant after its step nor a ramp (named);
+        fewer than 2 distinct voltages beyond the band in a direction.
 
     Examples
     --------
-    >>> fid = identify_friction([read_log(p) for p in paths], drive)   # doctest: +SKIP
-    >>> print(fid.table())                                              # doctest: +SKIP
+    >>> import numpy as np
+    >>> from stages.logs import StageLog
+    >>> d = Drive(Ka=0.03, Kb=0.03, Kg=21.0, R=1.0, lead=0.002)
+    >>> t = np.arange(0, 0.3, 1e-3)
+    >>> runs = [StageLog(t, np.full(t.size, V), np.round(V * 4e-4 * t / d.metres_per_count),
+    ...                  name=f"{V:+g} V") for V in (12.0, 24.0, -12.0, -24.0)]
+    >>> fid = identify_friction(runs, d)
+    >>> [n.split(":")[0] for n in fid.notes]
+    ['positive direction', 'positive direction', 'negative direction', 'negative direction']
     """
     if not logs:
         raise IdentificationError("identify_friction: no logs given")
-    if not band >= 0:
-        raise IdentificationError(f"band must be >= 0 m/s, got {band}")
+    if not (isinstance(band, (int, float)) and math.isfinite(band) and band >= 0):
+        raise IdentificationError(f"band must be a finite number >= 0 [m/s], got {band!r}")
     runs = tuple(analyse_run(lg, drive, steady_fraction=steady_fraction,
                              move_counts=move_counts, lam=lam) for lg in logs)
     dirs = []
-    for sgn, label in ((1.0, "positive"), (-1.0, "negative")):
+    for sgn, label in ((1.0, "positive direction"), (-1.0, "negative direction")):
         mov = [r for r in runs if r.kind == "moving" and sgn * r.terminal_velocity > band]
         vs = np.array([abs(r.terminal_velocity) for r in mov])
         Ts = np.array([sgn * r.terminal_torque for r in mov])
-        c0, b = _line(vs, Ts, f"{label} direction")
-        rest = [sgn * r.terminal_torque for r in runs
-                if r.kind == "stationary" and sgn * r.voltage > 0]
-        moving0 = [sgn * float(drive.torque(r.voltage, 0.0)) for r in runs
-                   if r.kind == "moving" and sgn * r.terminal_velocity > 0]
-        lo = max(rest) if rest else math.nan
-        hi = min(moving0) if moving0 else math.nan
-        ramps = [sgn * r.breakaway_torque for r in runs
-                 if r.kind == "ramp" and sgn * r.voltage > 0]
-        if ramps:
-            static = float(np.median(ramps))
-        elif math.isfinite(lo) and math.isfinite(hi):
-            static = 0.5 * (lo + hi)
-        else:
-            static = max(c0, lo) if math.isfinite(lo) else c0
-        dirs.append(DirectionFriction(static, c0, b, (lo, hi), len(mov)))
+        volts = np.array([r.voltage for r in mov])
+        c0, b, se0, seb, rho, notes = _line(vs, Ts, volts, label)
+        static, se_s, bracket, snotes = _static(runs, drive, sgn, label)
+        dirs.append(DirectionFriction(static, c0, b, bracket, len(mov), se_s, se0, seb, rho,
+                                      notes + snotes))
     return FrictionIdentification(dirs[0], dirs[1], band, runs, drive)

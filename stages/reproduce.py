@@ -10,7 +10,7 @@ Choices the paper leaves open (stated in the report):
   saturation near 0.09 s, as the paper describes; per encoder count it would be bang-bang, per mm
   it would barely move the stage.
 * Fig. 3 is P only (the paper: "high gain proportional controller"); the stiff controller of
-  Fig. 4/5 is a PD with ``Kp = 1e5 V/m`` and ``Kd = 3800 V*s/m`` (enough derivative action for real dominant roots); "soft" scales
+  Fig. 4/5 is a PD with ``Kp = 1e5 V/m`` and ``Kd = 3400 V*s/m`` (enough derivative action for real dominant roots); "soft" scales
   both by 0.5 (where the linearised loop has its complex pair).
 * Sine amplitude 1 mm for Fig. 4 and 5 (at 2 Hz it needs 12.6 mm/s: more than the stage can
   do, so zone III saturates, as the paper's growing effort suggests).
@@ -32,7 +32,7 @@ from .sim import run_closed_loop
 __all__ = ["ReproductionRow", "ReproductionReport", "reproduce", "KD_STIFF", "SOFT_SCALE",
            "SINE_AMPLITUDE", "closed_loop_roots"]
 
-KD_STIFF = 3800.0       # [V*s/m]
+KD_STIFF = 3400.0       # [V*s/m]
 SOFT_SCALE = 0.5        # soft = 0.5 x stiff gains
 SINE_AMPLITUDE = 1e-3   # [m]
 
