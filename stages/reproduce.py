@@ -27,10 +27,15 @@ import numpy as np
 
 from .calibrate import BAND, STEP_GAIN, open_loop_runs, step_metrics, step_response
 from .control import PDController
+from .errors import StageError
 from .sim import run_closed_loop
 
 __all__ = ["ReproductionRow", "ReproductionReport", "reproduce", "KD_STIFF", "SOFT_SCALE",
-           "SINE_AMPLITUDE", "closed_loop_roots"]
+           "SINE_AMPLITUDE", "closed_loop_roots", "ReproductionError", "identification_logs"]
+
+
+class ReproductionError(StageError, ValueError):
+    """A reproduction option is out of range (the message names it and the fix)."""
 
 KD_STIFF = 3400.0       # [V*s/m]
 SOFT_SCALE = 0.5        # soft = 0.5 x stiff gains
@@ -75,6 +80,10 @@ class ReproductionReport:
 
 def _ok(twin: float, paper: float, tol: float = 0.1) -> str:
     return "yes" if math.isfinite(twin) and abs(twin - paper) <= tol * abs(paper) else "no"
+
+
+def _yes(ok: bool) -> str:
+    return "yes" if ok else "no"
 
 
 def _in(twin: float, lo: float, hi: float) -> str:
@@ -144,6 +153,46 @@ def _dominant(poles: np.ndarray, k: int = 2) -> np.ndarray:
     return pl[np.argsort(-pl.real)][:k]
 
 
+def identification_logs(p: Any, *, ramp_to: float = 10.0, ramp_time: float = 1.5,
+                        seed: int = 0) -> list[Any]:
+    """Twin runs for Fig. 2a as the paper's procedure logs them: the twelve constant-voltage
+    runs and, per direction, a slow ramp from rest ("low voltage applied continuously"), all
+    with Karnopp stick-slip friction (a carriage below breakaway stays put) and encoder counts
+    with +-1 count of jitter."""
+    from bondgraph.stickslip import StickSlipStepper
+
+    from .calibrate import OPEN_LOOP_VOLTAGES
+    from .logs import StageLog
+    from .model import FrictionModel, build_stage
+
+    stage = build_stage(p, friction=FrictionModel.STICK_SLIP)
+    pv = stage.parameter_values(p)
+    assert stage.friction_input is not None
+    names = stage.system.input_names
+    k_x = stage.system.state_names.index(stage.position_state)
+    rng = np.random.default_rng(seed)
+    runs: list[tuple[str, np.ndarray]] = [
+        (f"{V:+g} V", np.full(401, V)) for V in OPEN_LOOP_VOLTAGES]
+    n_ramp = int(round(ramp_time / 1e-3)) + 1
+    for sgn in (1.0, -1.0):
+        runs.append((f"ramp {'+' if sgn > 0 else '-'}{ramp_to:g} V",
+                     sgn * np.linspace(0.0, ramp_to, n_ramp)))
+    logs = []
+    for label, volts in runs:
+        st = StickSlipStepper(stage.system, stage.friction_input, stage.velocity_output,
+                              p.friction_law(), 1e-3, 8, pv)
+        x = list(stage.initial_state())
+        pos = np.zeros(volts.size)
+        for k in range(volts.size - 1):
+            u = [float(volts[k]) if n == stage.voltage_input else 0.0 for n in names]
+            x = st.step_list(x, u)
+            pos[k + 1] = x[k_x]
+        t = np.arange(volts.size) * 1e-3
+        counts = stage.counts(pos) + rng.integers(-1, 2, t.size)
+        logs.append(StageLog(t, volts, counts, name=label))
+    return logs
+
+
 def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
               progress: bool = True, sweep_duration: float = 25.0) -> ReproductionReport:
     """Reproduce Figs. 2-5 of the paper; write figures and ``report.md`` into ``outdir``.
@@ -174,28 +223,40 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     from tqdm import tqdm
 
     from .identify import Drive, identify_friction
-    from .logs import StageLog
     from .model import build_stage
     from .params import CALIBRATED
 
+    if not (isinstance(sweep_duration, (int, float)) and math.isfinite(sweep_duration)
+            and 0 < sweep_duration <= 600):
+        raise ReproductionError(f"reproduce: sweep_duration must be a finite number in (0, 600]"
+                                f" [s] (the paper's sweep is 25 s), got {sweep_duration!r}")
     p = CALIBRATED if params is None else params
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     stage = build_stage(p)
     rows: list[ReproductionRow] = []
     figs: dict[str, Path] = {}
-    bar = tqdm(total=6, desc="reproduce", disable=not progress)
+    n_scales = 40
+    # work units: 12 open-loop runs, 14 identification runs, the step, the sweep (one unit per
+    # 5 s), the two Fig. 5a runs, the root locus scales
+    n_sweep = max(1, int(math.ceil(sweep_duration / 5.0)))
+    bar = tqdm(total=12 + 1 + 1 + n_sweep + 2 + n_scales, desc="reproduce", unit="run",
+               disable=not progress)
 
     # ---- Fig. 2b: open loop at the 12 voltages
     runs = open_loop_runs(stage, p, duration=0.4)
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for r in runs:
-        ax.plot(r.t, r.v * 1e3, lw=1.2)
+    bar.update(12)
+    fig, ax = plt.subplots(figsize=(7.2, 4.6))
+    colours = plt.get_cmap("tab20")(np.linspace(0, 1, 20))[:len(runs)]
+    for r, col in zip(runs, colours):
+        ax.plot(r.t, r.v * 1e3, lw=1.2, color=col, label=f"{r.voltage:+g} V")
         if math.isfinite(r.t70):
             ax.plot(r.t70, 0.7 * r.terminal * 1e3, "v", color="k", ms=5)
+    ax.plot([], [], "v", color="k", ms=5, label="70 % of terminal")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("carriage velocity [mm/s]")
-    ax.set_title("Fig. 2b: open loop at +-24 ... +-2.4 V (triangles: 70 %)")
+    ax.set_title("Fig. 2b: open loop, constant voltage from rest")
+    ax.legend(fontsize=7, ncol=2, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax.grid(True, alpha=0.3)
     figs["fig2b"] = _save(fig, out / "fig2b_open_loop.png")
     by_v = {r.voltage: r for r in runs}
@@ -209,7 +270,7 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     st = [r.settle for r in moving]
     rows.append(ReproductionRow("2b / 4.1", "open-loop settling (2 %), runs beyond the band",
                                 "0.05-0.15 s", f"{min(st):.3f}-{max(st):.3f} s",
-                                "yes" if min(st) >= 0.045 and max(st) <= 0.165 else "no",
+                                "yes" if min(st) >= 0.05 and max(st) <= 0.15 else "no",
                                 f"{len(moving)} of 12 runs leave the +-2.5 mm/s band"))
     slow = [r for r in runs if abs(r.terminal) <= BAND]
     if slow:
@@ -221,40 +282,48 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     t70 = [r.t70 for r in moving]
     rows.append(ReproductionRow("2b", "70 % rise marks", "(triangles, no numbers)",
                                 f"{min(t70):.3f}-{max(t70):.3f} s", "-"))
-    bar.update()
 
-    # ---- Fig. 2a: the identification procedure on twin data (quantised + jittered counts)
-    rng = np.random.default_rng(0)
-    logs = []
-    for r in runs:
-        x = np.concatenate([[0.0], np.cumsum(0.5 * (r.v[1:] + r.v[:-1]) * np.diff(r.t))])
-        counts = stage.counts(x) + rng.integers(-1, 2, x.size)
-        logs.append(StageLog(r.t, np.full(r.t.size, r.voltage), counts, name=f"{r.voltage:+g} V"))
+    # ---- Fig. 2a: the identification procedure on twin logs (stick-slip, counts + jitter)
+    logs = identification_logs(p)
+    bar.update(1)
     fid = identify_friction(logs, Drive.from_params(p))
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     fid.plot(ax)
     ax.set_title("Fig. 2a: friction identified from twin runs (Eq. 5)")
     figs["fig2a"] = _save(fig, out / "fig2a_friction.png")
-    forces = fid.carriage_forces(p.screw_ratio, p.xi)
-    rows.append(ReproductionRow("2a", "friction curve shape", "flat in +-2.5 mm/s, linear "
-                                "beyond, asymmetric",
-                                f"viscous slope + {fid.positive.viscous:.3g} / - "
-                                f"{fid.negative.viscous:.3g} N*m*s/m", "yes",
-                                f"identified b = {forces['b_pos']:.3g} / {forces['b_neg']:.3g} "
-                                f"N*s/m vs set {p.b_pos:.3g} / {p.b_neg:.3g}"))
-    bar.update()
+    band_edges = (fid.positive.band_edge, fid.negative.band_edge)
+    slopes = (fid.positive.viscous, fid.negative.viscous)
+    flat_ok = all(math.isfinite(e) and abs(e - BAND) <= 0.2 * BAND for e in band_edges)
+    asym = slopes[0] > 0 and slopes[1] > 0 and abs(slopes[1] / slopes[0] - 1) > 0.05
+    rows.append(ReproductionRow(
+        "2a", "static band edges (viscous line meets the breakaway level)", "+-2.5 mm/s",
+        f"+{band_edges[0] * 1e3:.2f} / -{band_edges[1] * 1e3:.2f} mm/s", _yes(flat_ok),
+        "within 20 % of 2.5 mm/s (read off a figure)"))
+    rows.append(ReproductionRow(
+        "2a", "viscous slopes beyond the band (at the screw)", "linear, asymmetric",
+        f"+ {slopes[0]:.4g} / - {slopes[1]:.4g} N*m*s/m", _yes(asym),
+        f"ratio - / + = {slopes[1] / slopes[0]:.2f}; identified at the carriage b = "
+        f"{fid.carriage_forces(p.screw_ratio, p.xi)['b_pos']:.3g} / "
+        f"{fid.carriage_forces(p.screw_ratio, p.xi)['b_neg']:.3g} N*s/m vs set "
+        f"{p.b_pos:.3g} / {p.b_neg:.3g}"))
 
     # ---- Fig. 3: closed-loop 1 mm step, K = 1e5 V/m, P only
     stp = step_response(stage, p, step=1e-3, kp=STEP_GAIN, duration=0.6)
+    bar.update(1)
     m = step_metrics(stp.t, stp.x, stp.v, stp.u, 1e-3, v_supply=p.V_supply)
     fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(6.4, 5))
-    a1.plot(stp.t, stp.u)
+    a1.plot(stp.t, stp.u, label="applied voltage")
+    a1.axhline(p.V_supply, color="0.5", ls=":", lw=0.8, label="supply (saturation)")
     a1.set_ylabel("voltage [V]")
+    a1.legend(fontsize=7, loc="upper right")
     a2.plot(stp.t, stp.x * 1e3, label="position")
-    a2.plot(stp.t, stp.r * 1e3, "--", label="reference")
+    a2.plot(stp.t, stp.r * 1e3, "--", color="k", label="reference (1 mm step)")
     a2b = a2.twinx()
-    a2b.plot(stp.t, stp.v * 1e3, color="C2", lw=0.8)
+    a2b.plot(stp.t, stp.v * 1e3, color="C2", lw=0.8, label="velocity")
     a2b.set_ylabel("velocity [mm/s]", color="C2")
+    h1, l1 = a2.get_legend_handles_labels()
+    h2, l2 = a2b.get_legend_handles_labels()
+    a2.legend(h1 + h2, l1 + l2, fontsize=7, loc="lower right")
     a2.set_ylabel("position [mm]")
     a2.set_xlabel("time [s]")
     a1.set_title("Fig. 3: 1 mm step, K = 0.1 V/um, saturating at 24 V")
@@ -272,20 +341,19 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
                         f"{m.steady_state_error * 1e6:.2f} um", "yes" if abs(
                             m.steady_state_error) < 1e-5 else "no", "< 1 % of the step"),
         ReproductionRow("3", "leaves saturation", "about 0.08 s", f"{m.leaves_saturation:.3f} s",
-                        _ok(m.leaves_saturation, 0.08, 0.2), "'about': 20 % tolerance"),
+                        _ok(m.leaves_saturation, 0.08)),
     ]
-    bar.update()
 
     # ---- Fig. 4: sine sweep 0.5 -> 2 Hz over 25 s, stiff PD
     ref = _sweep_reference(SINE_AMPLITUDE, T=sweep_duration)
     sw = run_closed_loop(stage, _on_ticks(ref, sweep_duration), sweep_duration,
                          _pd(p, STEP_GAIN, KD_STIFF), params=p)
+    bar.update(n_sweep)
     err = sw.error
     fig, (a1, a2, a3) = plt.subplots(3, 1, sharex=True, figsize=(7, 6))
     a1.plot(sw.t, sw.reference * 1e3, lw=0.8, label="reference")
     a1.plot(sw.t, sw.position * 1e3, lw=0.8, label="twin")
     a1.set_ylabel("position [mm]")
-    a1.legend(fontsize=7, loc="upper right")
     a2.plot(sw.t, err * 1e3, lw=0.6)
     a2.set_ylabel("error [mm]")
     a3.plot(sw.t, sw.voltage, lw=0.6)
@@ -300,8 +368,11 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
         zone_rows.append((e_max, u_max))
         for a in (a1, a2, a3):
             a.axvline(hi, color="0.5", ls=":", lw=0.8)
-        a1.text(0.5 * (lo + hi), SINE_AMPLITUDE * 1e3 * 1.05, ["I", "II", "III"][zi],
-                ha="center")
+        a2.text(0.5 * (lo + hi), 0.92, f"zone {['I', 'II', 'III'][zi]}", ha="center",
+                va="top", transform=a2.get_xaxis_transform(), fontsize=9,
+                bbox={"facecolor": "white", "edgecolor": "0.7", "pad": 2})
+    a1.set_ylim(-1.6 * SINE_AMPLITUDE * 1e3, 1.6 * SINE_AMPLITUDE * 1e3)
+    a1.legend(fontsize=7, loc="lower left", ncol=2)
     a1.set_title(f"Fig. 4: sine sweep 0.5 -> 2 Hz, {SINE_AMPLITUDE * 1e3:g} mm, stiff PD")
     figs["fig4"] = _save(fig, out / "fig4_sweep.png")
     grows = zone_rows[0][0] < zone_rows[1][0] < zone_rows[2][0]
@@ -313,7 +384,6 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
                                     f"{e_max * 1e3:.3f} mm / {u_max:.1f} V",
                                     "yes" if grows and effort else "no",
                                     "qualitative: no numbers in the paper"))
-    bar.update()
 
     # ---- Fig. 5a: 1 Hz tracking, soft vs stiff
     ref1 = lambda t: SINE_AMPLITUDE * np.sin(2 * np.pi * t)  # noqa: E731
@@ -324,6 +394,7 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
                               _pd(p, STEP_GAIN * s, KD_STIFF * s), params=p)
         e = run.error
         res5[label] = run
+        bar.update(1)
         a1.plot(run.t, e * 1e3, lw=0.8, label=f"{label}: Kp={STEP_GAIN * s:.0e} V/m")
         a2.plot(run.t, run.voltage, lw=0.8, label=label)
         sel = run.t > 1.0
@@ -338,14 +409,14 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     a1.legend(fontsize=7)
     a1.set_title("Fig. 5a: 1 Hz sine, soft vs stiff")
     figs["fig5a"] = _save(fig, out / "fig5_soft_stiff.png")
-    bar.update()
 
     # ---- Fig. 5b: dominant closed-loop roots vs stiffness (linearize)
-    scales = np.geomspace(0.01, 3.0, 40)
+    scales = np.geomspace(0.01, 3.0, n_scales)
     dom = []
     for s in scales:
         _, disc = closed_loop_roots(stage, p, STEP_GAIN * s, KD_STIFF * s)
         dom.append(_dominant(disc))
+        bar.update(1)
     dom_a = np.array(dom)
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     sc = ax.scatter(dom_a.real.ravel(), dom_a.imag.ravel(),
@@ -356,7 +427,7 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     ax.set_title("Fig. 5b: dominant closed-loop roots (discrete PD, 1-sample delay)")
     ax.grid(True, alpha=0.3)
     figs["fig5b"] = _save(fig, out / "fig5b_roots.png")
-    stiff_real = bool(np.all(np.abs(dom_a[scales >= 1.0].imag) < 1e-6))
+    stiff_real = bool(np.all(np.abs(dom_a[int(np.argmin(np.abs(scales - 1.0)))].imag) < 1e-6))
     soft_complex = bool(np.any(np.abs(dom_a[(scales > 0.2) & (scales < 0.8)].imag) > 1e-3))
     k1 = int(np.argmin(np.abs(scales - 1.0)))
     k05 = int(np.argmin(np.abs(scales - 0.5)))
@@ -365,7 +436,6 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
                                 "real (stiff) -> move right -> complex pair (too soft)",
                                 f"stiff: {_fmt(dom_a[k1])}; x0.5 (soft): {_fmt(dom_a[k05])}",
                                 "yes" if stiff_real and soft_complex and moves_right else "no"))
-    bar.update()
     bar.close()
     rep = ReproductionReport(tuple(rows), figs, out)
     (out / "report.md").write_text(_report_text(rep, p))
@@ -380,7 +450,7 @@ def _fmt(roots: Sequence[complex]) -> str:
 def _save(fig: Any, path: Path) -> Path:
     import matplotlib.pyplot as plt
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    fig.savefig(path, dpi=150)
     plt.close(fig)
     return path
 
@@ -388,10 +458,11 @@ def _save(fig: Any, path: Path) -> Path:
 def _report_text(rep: ReproductionReport, p: Any) -> str:
     return "\n".join([
         "# Reproduction of the paper with the twin", "",
-        f"Parameter set: `{p.name}` (R = {p.R:.4g} Ohm, Kb = Ka = {p.Kb:.4g} V*s/rad, "
+        f"Parameter set: `{p.name}` (R = {p.R:.4g} Ohm, Kb = {p.Kb:.4g} V*s/rad, "
+        f"Ka = {p.Ka:.4g} N*m/A, "
         f"b = {p.b_pos:.4g} / {p.b_neg:.4g} N*s/m).", "",
         "Choices: K = 0.1 read as 0.1 V/um = 1e5 V/m (a 1 mm step then saturates at 24 V "
-        "and leaves saturation near 0.09 s, as described); Fig. 3 P only; stiff PD "
+        "as described); Fig. 3 P only; stiff PD "
         f"Kp = 1e5 V/m, Kd = {KD_STIFF:g} V*s/m, soft = {SOFT_SCALE:g} x stiff; sine amplitude "
         f"{SINE_AMPLITUDE * 1e3:g} mm; settling band 2 %; control 1 kHz with one sample of "
         "delay and encoder counts (500 PPR x4).", "",

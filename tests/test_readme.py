@@ -44,3 +44,19 @@ def test_readme_beyond_simulation_block_runs(tmp_path: pathlib.Path) -> None:
     travel = [float(v) for v in out.stdout.strip().splitlines()[-1].strip("[]").split()]
     # the motor runs near its no-load speed, so the carriage travel scales with the lead
     assert abs(travel[1] / travel[0] - 2.0) < 0.1 and abs(travel[2] / travel[1] - 2.0) < 0.1
+
+
+def test_readme_identification_example_recovers_the_set_behind_the_logs(tmp_path: pathlib.Path
+                                                                        ) -> None:
+    """The shipped logs are runs of the twin with the packaged set: the identification must give
+    that set's friction back (bracketing runs at 4.6 / 4.9 V and -6.5 / -6.9 V: 5 %)."""
+    from stages import CALIBRATED
+    block = (ROOT / "README.md").read_text().split("## Identify the stage's friction", 1)[1]
+    code = re.search(r"```python\n(.*?)```", block, re.S)
+    assert code is not None
+    out = subprocess.run([sys.executable, "-c", code.group(1)], capture_output=True, text=True,
+                         timeout=300, cwd=tmp_path, env={**os.environ, "MPLBACKEND": "Agg"})
+    assert out.returncode == 0, out.stderr
+    got = dict(kv.split("=") for kv in out.stdout.strip().splitlines()[-1].split())
+    for name in ("Fs_pos", "Fc_pos", "b_pos", "Fs_neg", "Fc_neg", "b_neg"):
+        assert abs(float(got[name]) / getattr(CALIBRATED, name) - 1) < 0.05, name
