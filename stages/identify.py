@@ -466,9 +466,12 @@ class FrictionIdentification:
         if ax is None:
             _, ax = plt.subplots(figsize=(6, 4))
         if samples:
+            first = True
             for r in self.runs:
                 if r.kind != "stationary":
-                    ax.plot(r.v * 1e3, r.torque, ".", ms=1, color="0.75", zorder=1)
+                    ax.plot(r.v * 1e3, r.torque, ".", ms=1, color="0.75", zorder=1,
+                            label="Eq. 5 along each run (accelerating)" if first else None)
+                    first = False
         mov = [r for r in self.runs if r.kind == "moving"]
         ax.plot([r.terminal_velocity * 1e3 for r in mov], [r.terminal_torque for r in mov], "o",
                 color="C0", label="terminal points (Eq. 5)", zorder=3)
@@ -476,7 +479,7 @@ class FrictionIdentification:
         if st:
             ax.plot([0.0] * len(st), [r.terminal_torque if r.kind == "stationary" else
                                       r.breakaway_torque for r in st], "x", color="C3",
-                    label="at rest / breakaway", zorder=3)
+                    label="runs at rest (torque held) / ramp breakaway", zorder=3)
         vmax = max([abs(r.terminal_velocity) for r in mov] + [3 * self.band])
         vv = np.linspace(-1.05 * vmax, 1.05 * vmax, 801)
         vv = vv[vv != 0]
@@ -484,7 +487,8 @@ class FrictionIdentification:
                 label="identified friction", zorder=2)
         ax.plot(vv[vv < 0] * 1e3, self.torque(vv[vv < 0]), "-", color="C1", zorder=2)
         for s in (-1, 1):
-            ax.axvline(s * self.band * 1e3, color="0.5", ls=":", lw=0.8)
+            ax.axvline(s * self.band * 1e3, color="0.5", ls=":", lw=0.8,
+                       label=f"static band +-{self.band * 1e3:g} mm/s" if s > 0 else None)
         ax.set_xlabel("carriage velocity [mm/s]")
         ax.set_ylabel("torque at the screw [N m]")
         ax.grid(True, alpha=0.3)

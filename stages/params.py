@@ -358,15 +358,15 @@ class StageParams:
 _LAM, _MU = 0.0794, 0.02
 _XI_BACK = screw_efficiencies(_LAM, _MU)[1]
 _T2 = "Table 2 of the paper (literal)"
-_NOT_T2 = ("not in Table 2: same hand estimate as the initial calibrated set (Fig. 2a shape: "
-           "flat for |v| < 2.5 mm/s, viscous beyond)")
+_NOT_T2 = ("not in Table 2: hand estimate with the shape of Fig. 2a (flat static band law, "
+           "friction_exponent 0: Fs = Fc + b * 2.5 mm/s, flat for |v| < 2.5 mm/s, viscous beyond)")
 
 TABLE2 = StageParams(
     L=0.556e-3, R=0.399, Kb=0.03525, Ka=0.03525, Kg=21.0, J=46.1e-7, lam=_LAM, m=1.37,
     r_s=4e-3, xi=0.79, xi_back=_XI_BACK, mu_s=_MU, V_supply=24.0,
-    Fc_pos=400.0, Fs_pos=470.0, vs_pos=1.25e-3, b_pos=2.8e4,
-    Fc_neg=400.0, Fs_neg=700.0, vs_neg=1.25e-3, b_neg=1.2e5,
-    friction_exponent=2.0, v_reg=1e-4, name="table2",
+    Fc_pos=400.0, Fs_pos=470.0, vs_pos=2.5e-3, b_pos=2.8e4,
+    Fc_neg=400.0, Fs_neg=700.0, vs_neg=2.5e-3, b_neg=1.2e5,
+    friction_exponent=0.0, v_reg=1e-4, name="table2",
     info={**{n: ParamInfo(_SPEC[n][0], _SPEC[n][1], _T2)
              for n in ("L", "R", "Kb", "Ka", "Kg", "lam", "m", "r_s", "xi", "mu_s")},
           "J": ParamInfo("kg*m^2", _SPEC["J"][1], _T2 + ": 46.1 g*cm^2, a rotor inertia"),

@@ -128,7 +128,7 @@ def test_smooth_model_uses_the_friction_law_in_eq_4(smooth):
         u = [0.0] * len(s.inputs)
         u[s.input_names.index("V")] = 20.0
         got = bm.rhs_list(x, u)
-        Ff = law.sliding(v)
+        Ff = law.smooth(v, p.v_reg)     # the smooth law's own numeric formula
         kappa = 1 / p.xi
         theta_dd = (p.Ka * p.Kg * i - pr * kappa * Ff) / (p.J * p.Kg ** 2 + p.m * pr ** 2 * kappa)
         assert got[1] == pytest.approx(p.Kg * theta_dd, rel=1e-9)
