@@ -339,6 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"length of the Fig. 4 sweep [s] (paper: 25; at most {MAX_SWEEP:g})")
     r.add_argument("--quiet", action="store_true", help="no progress bars")
     r.set_defaults(handler=_reproduce)
+    for sp in (a, c, r):   # --debug also after the subcommand
+        sp.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show the full traceback of a failure")
     for name in SUBCOMMAND_MODULES:
         try:
             mod = importlib.import_module(f"{__package__}.{name}")
@@ -365,6 +368,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("stage-twin: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     handler: Callable[[argparse.Namespace], int] = args.handler
+    args.debug = bool(getattr(args, "debug", False))
     prefix = f"stage-twin {args.command}: error: "
     try:
         return int(handler(args))

@@ -138,3 +138,11 @@ def test_ctrl_c_leaves_nothing_half_written(tmp_path: Path) -> None:
     assert proc.returncode == EXIT_INTERRUPTED
     assert "interrupted; nothing was written" in _one_line(err)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_debug_shows_the_traceback(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time [s],voltage [V]\n0,1\n")
+    assert main(["identify", str(bad), "--debug"]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "missing column(s)" in err.splitlines()[-1]
