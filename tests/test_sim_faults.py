@@ -124,7 +124,11 @@ def test_a_slow_friction_drift_is_a_fine_staircase(stage) -> None:  # type: igno
     # at the end of the ramp the velocity is near the 1.5x steady state
     assert r.velocity[-1] == pytest.approx(_terminal_velocity(12.0, 1.5), rel=5e-3)
     mid = int(round(0.7 / 1e-3))           # half way: scale 1.25, within one resolution step
-    lo, hi = _terminal_velocity(12.0, 1.255), _terminal_velocity(12.0, 1.245)
+    # a first-order velocity lags a ramp of its steady state by its time constant tau; the
+    # open-loop settling of at most 0.15 s (2 %, Sec. 4.1) bounds tau by 0.15 / 4 s, i.e. a
+    # lag in scale of at most 0.5 /s * 0.0375 s
+    lag = 0.5 * 0.15 / 4
+    lo, hi = _terminal_velocity(12.0, 1.255), _terminal_velocity(12.0, 1.245 - lag)
     assert lo * 0.99 < r.velocity[mid] < hi * 1.01
 
 

@@ -24,7 +24,14 @@ Examples
 >>> from stages import CALIBRATED
 >>> ff = FeedforwardPD.from_params(CALIBRATED, kp=1e5, kd=3800.0)
 >>> round(ff.steady_voltage(1e-3, 0.0), 3)            # 1 mm/s: friction + back-EMF [V]
-3.884
+4.966
+
+Inside the flat static band the friction is the breakaway level Fs+ (1070 N for CALIBRATED), so
+this is the breakaway voltage ``Fs R p / (Ka Kg eta_g xi)`` plus the back-EMF ``Kb Kg v / p``:
+
+>>> p = CALIBRATED
+>>> round(p.breakaway_voltage(+1) + p.Kb * p.Kg * 1e-3 / p.screw_ratio, 3)
+4.966
 """
 
 from __future__ import annotations
@@ -32,6 +39,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from typing import Any, NamedTuple
+
+from bondgraph.friction import BAND_CORNER, FrictionShape
 
 from ..errors import StageSignalError
 from .base import Handover, Measurement, carry_pending, check_timing
@@ -65,7 +74,9 @@ class FeedforwardPD:
     k_accel : float
         Voltage per carriage acceleration, ``R J_eq / (Ka Kg p)`` [V*s^2/m].
     friction : tuple of float
-        ``(Fc+, Fs+, vs+, b+, Fc-, Fs-, vs-, b-, d)`` of the friction law [N, m/s, N*s/m, -].
+        ``(Fc+, Fs+, vs+, b+, Fc-, Fs-, vs-, b-, d, band)`` of the friction law [N, m/s, N*s/m,
+        -, -]; ``band`` is 1 for the flat static band shape (``FrictionShape.BAND``), 0 for the
+        Stribeck dip with exponent ``d``.
     v_reg : float
         Regularisation velocity of the friction's tanh [m/s].
     acceleration : bool
@@ -92,9 +103,10 @@ class FeedforwardPD:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise StageSignalError(f"FeedforwardPD: {role} must be a finite number >= 0, "
                                        f"got {v!r}")
-        if len(self.friction) != 9:
-            raise StageSignalError("FeedforwardPD: friction must be the 9 numbers (Fc+, Fs+, "
-                                   "vs+, b+, Fc-, Fs-, vs-, b-, d); build it with from_params")
+        if len(self.friction) != 10:
+            raise StageSignalError("FeedforwardPD: friction must be the 10 numbers (Fc+, Fs+, "
+                                   "vs+, b+, Fc-, Fs-, vs-, b-, d, band); build it with "
+                                   "from_params")
         if not self.v_reg > 0:
             raise StageSignalError(f"FeedforwardPD: v_reg must be > 0 [m/s], got {self.v_reg!r}")
         check_timing("FeedforwardPD", self.dt, self.v_max, self.delay_samples)
@@ -123,9 +135,11 @@ class FeedforwardPD:
         p = params.screw_ratio
         j_eq = params.J * params.Kg ** 2 + params.m * p ** 2 / params.xi
         law = params.friction_law()
-        fr = (*law.positive.values(), *law.negative.values(), float(law.positive.exponent))
+        band = 1.0 if law.positive.shape is FrictionShape.BAND else 0.0
+        fr = (*law.positive.values(), *law.negative.values(), float(law.positive.exponent), band)
+        eta_g = float(getattr(params, "eta_g", 1.0))
         return cls(kp=float(kp), kd=float(kd),
-                   k_force=params.R * p / (params.Ka * params.Kg * params.xi),
+                   k_force=params.R * p / (params.Ka * params.Kg * eta_g * params.xi),
                    k_emf=params.Kb * params.Kg / p,
                    k_accel=params.R * j_eq / (params.Ka * params.Kg * p),
                    friction=tuple(float(v) for v in fr), v_reg=float(params.v_reg),
@@ -136,11 +150,17 @@ class FeedforwardPD:
     def friction_force(self, v: float) -> float:
         """The twin's smooth friction force at the carriage velocity ``v`` [N] (the formula of
         :meth:`bondgraph.friction.FrictionLaw.smooth`, scalar)."""
-        fcp, fsp, vsp, bp, fcn, fsn, vsn, bn, d = self.friction
+        fcp, fsp, vsp, bp, fcn, fsn, vsn, bn, d, band = self.friction
         s = math.tanh(v / self.v_reg)
         a = abs(v)
-        mp = fcp + (fsp - fcp) * math.exp(-(a / vsp) ** d)
-        mn = fcn + (fsn - fcn) * math.exp(-(a / vsn) ** d)
+        if band:        # FrictionBranch.smooth_magnitude of the flat band: rounded corner
+            gp, gn = 1.0 - a / vsp, 1.0 - a / vsn
+            gp = (gp + math.sqrt(gp * gp + BAND_CORNER ** 2)) / 2
+            gn = (gn + math.sqrt(gn * gn + BAND_CORNER ** 2)) / 2
+        else:
+            gp, gn = math.exp(-(a / vsp) ** d), math.exp(-(a / vsn) ** d)
+        mp = fcp + (fsp - fcp) * gp
+        mn = fcn + (fsn - fcn) * gn
         wp, wn = 0.5 * (1 + s), 0.5 * (1 - s)
         return s * (wp * mp + wn * mn) + v * (wp * bp + wn * bn)
 
