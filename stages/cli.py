@@ -5,6 +5,8 @@
     stage-twin identify LOG.csv [LOG.csv ...] [--params calibrated.json] [--out DIR]
     stage-twin calibrate [--out stages/calibrated.json] [--max-nfev 40]
     stage-twin reproduce [--out DIR] [--sweep-duration 25]
+    stage-twin supervisor fit NOMINAL.csv... --out supervisor.json [--params PARAMS.json]
+    stage-twin supervisor detect LOG.csv... --supervisor supervisor.json --events EVENTS.jsonl
 """
 
 from __future__ import annotations
@@ -94,6 +96,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     r.add_argument("--sweep-duration", type=float, default=25.0,
                    help="length of the Fig. 4 sweep [s] (paper: 25)")
     r.set_defaults(fn=_reproduce)
+    from .cli_supervisor import add_parser as _add_supervisor
+    _add_supervisor(sub)
     args = ap.parse_args(argv)
     try:
         return int(args.fn(args))

@@ -1,0 +1,85 @@
+"""Fault isolation: the signature table, evaluated at the end of the isolation window.
+
+Over the window that a detection opens (``iso_ticks``, 40 ms by default) the kernel sums the
+disturbance force ``d`` [N], the predicted drive force ``G V`` [N], their products, and with
+current sensing the electrical residual ``r_i = i - i_twin`` against ``V/R``. The decision is a
+table read top to bottom (first match wins):
+
+================  ===========================================================================
+class             signature
+================  ===========================================================================
+encoder           a reading the carriage's inertia cannot produce (second difference of the
+                  counts beyond ``enc_jump``), counts frozen while the bridge drives, or a
+                  non-finite reading
+driver            (current) ``r_i ~ -V/R``: the bridge delivers no current in the commanded
+                  direction (``rho = <r_i, V/R> / <V/R, V/R> < -0.7``); (no current) the carriage
+                  stopped, the counts frozen over the second half-window while the commanded
+                  drive force changed, and ``d`` followed that change one for one (the
+                  drive force is missing; against a wall the carriage would move with it)
+supply            (current) ``-0.7 <= rho < -0.1``: the current is a fraction of the twin's;
+                  (no current) ``d = beta G V`` through the origin (``R^2 > 0.7``,
+                  ``0.08 < beta < 0.6``): a gain loss of the drive, i.e. a lower supply
+obstruction       ``d`` opposes the motion at detection and grows with the carriage's travel
+                  into it over the second half-window (``Delta d / Delta x > k_wall``), or the
+                  carriage stopped (``|v| < v_stop``) against a force of more than a quarter of
+                  the friction levels
+friction          ``d`` opposes the motion and is less than 1.5 times the twin's friction at
+                  this velocity (a friction increase up to 2.5x)
+load              anything else (a force that assists the motion, or a large constant one)
+================  ===========================================================================
+
+Friction and load changes are told apart by the direction dependence of ``d``: a friction
+force turns with the velocity, a load does not. Within one window the velocity rarely turns,
+so a load that opposes the motion and is of the size of the friction reads as a friction change
+(see ``docs/anomaly.md`` for the confusion matrix).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["classify"]
+
+
+def classify(ns: Any, cfg: Any, n: Any, s_v: Any, s_vv: Any, s_d: Any, s_dd: Any, s_dv: Any,
+             s_ri: Any, s_ii: Any, has_i: bool, enc: Any, dir0: Any, x_mid: Any, d_mid: Any,
+             g_mid: Any, drive: Any, xh: Any, dh: Any, vh: Any, ok: Any) -> Any:
+    """The fault code (1..7 of :data:`~stages.supervisor.kernel.FAULT_CODES`, as floats) of the
+    window sums; ``ns`` is the float or array namespace."""
+    tw = cfg.twin
+    nn = ns.maximum(n, 1.0)
+    mv = s_v / nn
+    md = s_d / nn
+    var_v = ns.maximum(s_vv / nn - mv * mv, 0.0)
+    var_d = ns.maximum(s_dd / nn - md * md, 0.0)
+    cov = s_dv / nn - md * mv
+    beta = cov / (var_v + 1e-9)
+    r2 = cov * cov / (var_v * var_d + 1e-9)
+    icpt = md - beta * mv
+    opp = dh * dir0 > 0.0
+    travel = (xh - x_mid) * dir0 * tw.counts_per_metre        # counts, into the obstruction
+    kest = (dh - d_mid) * dir0 / ns.maximum(travel, 1.0) * tw.counts_per_metre
+    stopped = ns.abs(vh) < cfg.v_stop
+    frozen = ns.abs(travel) < 2.0
+    fric_level = tw.Fc_pos + tw.dS_pos + tw.Fc_neg + tw.dS_neg
+    pressed = ns.land(stopped, dh * dir0 > 0.25 * fric_level)
+    wall = ns.land(opp, ns.lor(ns.land(kest > cfg.k_wall, travel > 1.5), pressed))
+    small = ns.abs(dh) < 0.75 * fric_level
+    code = ns.where(ns.land(opp, small), 3.0, 2.0)
+    supply = ns.land(ns.land(r2 > 0.7, beta > 0.08),
+                     ns.land(beta < 0.6, ns.abs(icpt) < 0.3 * ns.abs(md)))
+    dg = drive - g_mid
+    follows = ns.land(ns.abs(dg) > 0.1 * ns.abs(drive) + 50.0,
+                      ns.abs((dh - d_mid) - dg) < 0.3 * ns.abs(dg))
+    driver = ns.land(ns.land(stopped, frozen), follows)
+    if has_i:
+        rho = s_ri / (s_ii + 1e-12)
+        elec = rho < -0.1
+        supply = ns.land(elec, rho >= -0.7)
+        driver = ns.land(elec, rho < -0.7)
+        wall = ns.land(wall, ns.lnot(elec))
+    code = ns.where(supply, 5.0, code)
+    code = ns.where(wall, 1.0, code)
+    code = ns.where(driver, 6.0, code)
+    code = ns.where(ns.lor(enc > 0.0, ns.lnot(ok)), 4.0, code)
+    return code

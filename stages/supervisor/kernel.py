@@ -1,0 +1,349 @@
+"""One supervisor tick as arithmetic: the same code steps one run (floats) or a batch (arrays).
+
+:func:`tick` is written with ``+ - * /``, comparisons and the functions of a small namespace
+(:data:`SCALAR` wraps :mod:`math`, :data:`VECTOR` wraps :mod:`numpy`), so the scalar supervisor
+(:class:`~stages.supervisor.supervisor.TwinSupervisor`, <= 50 us per tick) and the batch one
+(:class:`~stages.supervisor.batch.BatchSupervisor`, numpy over thousands of runs) run the very
+same formulas; ``tests/test_supervisor.py`` checks that they agree tick by tick.
+
+What happens in one tick (every symbol of the state is a field of :class:`KState`):
+
+1. encoder plausibility: the second difference of the counts ``|c_k - 2 c_{k-1} + c_{k-2}|``
+   against the largest the carriage's inertia allows (``enc_jump``); counts frozen for
+   ``stuck_ticks`` while more than ``stuck_volts`` are applied; a non-finite reading;
+2. the disturbance observer (twin (T1) of :mod:`.twin` plus the adapted friction offset): predict
+   ``x, v`` over the tick with the applied voltage, correct ``x, v, d`` with the innovation (an
+   implausible reading is not used for the correction);
+3. the normalised residual ``z = d / sigma(v)`` into a two-sided CUSUM; with current sensing the
+   electrical residual ``i - (V/R - Kb N v / R)`` into a second CUSUM;
+4. a detection opens an isolation window of ``iso_ticks``, at the end of which the signature
+   table (:mod:`.isolation`) names the fault; the requested mode follows (:mod:`.policy`);
+5. the friction offsets are adapted by recursive least squares when no abrupt fault is active
+   (or after the fault was isolated as a friction or load change).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from .isolation import classify
+from .twin import TwinModel
+
+__all__ = ["KConfig", "KState", "tick", "initial_state", "SCALAR", "VECTOR", "FAULT_CODES",
+           "PENDING", "MODE_CODES"]
+
+#: fault codes of the kernel (0: no fault, PENDING: detected, isolating)
+FAULT_CODES = ("obstruction", "load", "friction", "encoder", "supply", "driver", "unknown")
+PENDING = 9.0
+MODE_CODES = ("stiff", "soft", "stop")
+
+
+class _Scalar:
+    """The namespace of one run: Python floats."""
+
+    tanh = staticmethod(math.tanh)
+    exp = staticmethod(math.exp)
+    sqrt = staticmethod(math.sqrt)
+
+    @staticmethod
+    def where(c: Any, a: Any, b: Any) -> Any:
+        return a if c else b
+
+    @staticmethod
+    def maximum(a: float, b: float) -> float:
+        return a if a > b else b
+
+    @staticmethod
+    def minimum(a: float, b: float) -> float:
+        return a if a < b else b
+
+    @staticmethod
+    def abs(a: float) -> float:
+        return a if a >= 0 else -a
+
+    @staticmethod
+    def isfinite(a: float) -> bool:
+        return math.isfinite(a)
+
+    @staticmethod
+    def sign(a: float) -> float:
+        return 1.0 if a > 0 else (-1.0 if a < 0 else 0.0)
+
+    @staticmethod
+    def land(a: Any, b: Any) -> Any:
+        return a and b
+
+    @staticmethod
+    def lor(a: Any, b: Any) -> Any:
+        return a or b
+
+    @staticmethod
+    def lnot(a: Any) -> Any:
+        return not a
+
+
+class _Vector:
+    """The namespace of a batch: numpy arrays."""
+
+    tanh = staticmethod(np.tanh)
+    exp = staticmethod(np.exp)
+    sqrt = staticmethod(np.sqrt)
+    where = staticmethod(np.where)
+    maximum = staticmethod(np.maximum)
+    minimum = staticmethod(np.minimum)
+    abs = staticmethod(np.abs)
+    isfinite = staticmethod(np.isfinite)
+    sign = staticmethod(np.sign)
+    land = staticmethod(np.logical_and)
+    lor = staticmethod(np.logical_or)
+    lnot = staticmethod(np.logical_not)
+
+
+SCALAR = _Scalar()
+VECTOR = _Vector()
+
+
+@dataclass(frozen=True)
+class KConfig:
+    """Every number the tick uses (built by :class:`~stages.supervisor.config.SupervisorConfig`).
+
+    Units: [m], [s], [N], [V], [A], [counts]; ``z`` thresholds are in units of ``sigma``.
+    """
+
+    dt: float
+    twin: TwinModel
+    lx: float
+    lv: float
+    ld: float
+    sigma_lo: float
+    sigma_hi: float
+    v_sigma: float
+    cusum_k: float
+    cusum_h: float
+    sigma_i: float
+    cusum_h_i: float
+    enc_jump: float
+    stuck_ticks: float
+    stuck_volts: float
+    iso_ticks: float
+    clear_z: float
+    clear_ticks: float
+    freeze_z: float
+    rls_lambda: float
+    rls_lambda_fault: float
+    rls_p0: float
+    soft_force: float
+    k_wall: float
+    v_stop: float
+
+
+class KState(NamedTuple):
+    """Supervisor memory (floats for one run, arrays of one value per run for a batch)."""
+
+    xh: Any        # observer position [m]
+    vh: Any        # observer velocity [m/s]
+    dh: Any        # disturbance force [N] (opposes positive motion)
+    ap: Any        # adapted friction offset, positive motion [N]
+    bp: Any        # adapted viscous offset, positive motion [N*s/m]
+    an: Any
+    bn: Any
+    p11p: Any      # RLS covariance, positive branch (symmetric 2x2)
+    p12p: Any
+    p22p: Any
+    p11n: Any
+    p12n: Any
+    p22n: Any
+    gp: Any        # CUSUM of +z and of -z
+    gn: Any
+    gip: Any       # CUSUM of the electrical residual
+    gin: Any
+    c1: Any        # counts at the previous tick and the one before
+    c2: Any
+    stuck: Any     # ticks with unchanged counts
+    fault: Any     # 0: none; 1..7: FAULT_CODES; PENDING
+    mode: Any      # index of MODE_CODES
+    t_det: Any     # detection instant [s]
+    n_iso: Any     # ticks in the isolation window
+    enc: Any       # encoder implausibility seen (0/1)
+    s_v: Any       # window sums: drive force G V, disturbance d, products
+    s_vv: Any
+    s_d: Any
+    s_dd: Any
+    s_dv: Any
+    s_ri: Any      # electrical residual times V/R, and (V/R)^2
+    s_ii: Any
+    dir0: Any      # direction of motion at detection (+1/-1)
+    x_mid: Any     # position and disturbance at mid-window
+    d_mid: Any
+    g_mid: Any     # drive force at mid-window [N]
+    n_clear: Any   # ticks the residual has been back in its band
+    z: Any         # last normalised residual
+    zi: Any        # last normalised electrical residual
+    n_det: Any     # detections so far
+
+
+def initial_state(cfg: KConfig, x0: Any, c0: Any, zeros: Any) -> KState:
+    """State at rest at position ``x0`` [m] with counts ``c0``; ``zeros`` is ``0.0`` or an
+    array of zeros (the batch shape)."""
+    z = zeros
+    p0 = cfg.rls_p0
+    return KState(x0 + z, z, z, z, z, z, z, p0 + z, z, p0 * 1e-6 + z, p0 + z, z, p0 * 1e-6 + z,
+                  z, z, z, z, c0 + z, c0 + z, z, z, z, -1.0 + z, z, z, z, z, z, z, z, z, z,
+                  1.0 + z, z, z, z, z, z, z, z)
+
+
+def _rls(ns: Any, on: Any, phi1: Any, phi2: Any, err: Any, a: Any, b: Any, p11: Any, p12: Any,
+         p22: Any, lam: Any, pmax: float) -> tuple[Any, Any, Any, Any, Any]:
+    """One recursive-least-squares step of ``err ~ [phi1, phi2] . [da, db]`` where ``on``."""
+    q1 = p11 * phi1 + p12 * phi2
+    q2 = p12 * phi1 + p22 * phi2
+    den = lam + phi1 * q1 + phi2 * q2
+    k1, k2 = q1 / den, q2 / den
+    n11 = ns.minimum((p11 - k1 * q1) / lam, pmax)
+    n12 = (p12 - k1 * q2) / lam
+    n22 = ns.minimum((p22 - k2 * q2) / lam, pmax * 1e-6)
+    n12 = ns.where(n12 * n12 < n11 * n22, n12, 0.0)
+    return (ns.where(on, a + k1 * err, a), ns.where(on, b + k2 * err, b),
+            ns.where(on, n11, p11), ns.where(on, n12, p12), ns.where(on, n22, p22))
+
+
+def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i: bool
+         ) -> KState:
+    """One supervisor tick.
+
+    Parameters
+    ----------
+    ns : SCALAR or VECTOR
+        The namespace (floats or arrays).
+    cfg : KConfig
+    S : KState
+    t : float
+        Time of the reading [s].
+    c : float or array
+        Encoder counts (float; NaN for an invalid reading).
+    V : float or array
+        Voltage applied over the tick that ended at ``t`` [V].
+    i : float or array
+        Measured current [A] (ignored unless ``has_i``; NaN: invalid reading).
+    has_i : bool
+        Whether a current is measured.
+    """
+    tw = cfg.twin
+    dt = cfg.dt
+    cpm = tw.counts_per_metre
+    ok = ns.isfinite(c)
+    if has_i:
+        ok = ns.land(ok, ns.isfinite(i))
+    # ---- 1. encoder plausibility
+    cc = ns.where(ok, c, S.c1)
+    ddc = cc - 2.0 * S.c1 + S.c2
+    jump = ns.abs(ddc) > cfg.enc_jump
+    stuck = ns.where(cc == S.c1, S.stuck + 1.0, 0.0)
+    frozen = ns.land(stuck >= cfg.stuck_ticks, ns.abs(V) > cfg.stuck_volts)
+    # ---- 2. observer (predict with the twin + adapted friction, correct with the innovation)
+    vh = S.vh
+    s = ns.tanh(vh / tw.v_reg)
+    wp = 0.5 + 0.5 * s
+    wn = 0.5 - 0.5 * s
+    ep = ns.exp(-(vh / tw.vs_pos) ** 2)
+    en = ns.exp(-(vh / tw.vs_neg) ** 2)
+    phi_p, phi_n = s * wp, s * wn
+    fr = (phi_p * (tw.Fc_pos + tw.dS_pos * ep + S.ap) + phi_n * (tw.Fc_neg + tw.dS_neg * en + S.an)
+          + vh * (wp * (tw.B_pos + S.bp) + wn * (tw.B_neg + S.bn)))
+    drive = tw.G * V
+    acc = (drive - fr - S.dh) / tw.M
+    xp = S.xh + vh * dt + 0.5 * acc * dt * dt
+    vp = vh + acc * dt
+    use = ns.land(ok, ns.lnot(jump))
+    e = ns.where(use, cc / cpm - xp, 0.0)
+    xh = xp + cfg.lx * e
+    vh = vp + cfg.lv * e
+    dh = S.dh + cfg.ld * e
+    # ---- 3. residuals and CUSUMs
+    sig = cfg.sigma_hi + (cfg.sigma_lo - cfg.sigma_hi) * ns.exp(-(vh / cfg.v_sigma) ** 2)
+    z = dh / sig
+    gp = ns.maximum(S.gp + z - cfg.cusum_k, 0.0)
+    gn = ns.maximum(S.gn - z - cfg.cusum_k, 0.0)
+    det = ns.lor(gp > cfg.cusum_h, gn > cfg.cusum_h)
+    if has_i:
+        ipred = tw.i_per_volt * V - tw.i_per_velocity * vh
+        ri = ns.where(ok, i, ipred) - ipred
+        zi = ri / cfg.sigma_i
+        gip = ns.maximum(S.gip + zi - cfg.cusum_k, 0.0)
+        gin = ns.maximum(S.gin - zi - cfg.cusum_k, 0.0)
+        det = ns.lor(det, ns.lor(gip > cfg.cusum_h_i, gin > cfg.cusum_h_i))
+        iv = tw.i_per_volt * V
+    else:
+        ri = zi = gip = gin = iv = 0.0 * dh
+    enc_now = ns.lor(ns.lor(jump, frozen), ns.lnot(ok))
+    # ---- 4. detection, isolation window, decision, clearing
+    idle = S.fault == 0.0
+    new = ns.land(idle, ns.lor(det, enc_now))
+    pending = ns.where(new, 1.0, 0.0) + ns.where(S.fault == PENDING, 1.0, 0.0) > 0.0
+    n_iso = ns.where(new, 1.0, ns.where(pending, S.n_iso + 1.0, S.n_iso))
+    dir0 = ns.where(new, ns.where(S.vh >= 0.0, 1.0, -1.0), S.dir0)
+    keep = ns.lnot(new)
+    w = ns.where(pending, 1.0, 0.0)
+    s_v = ns.where(keep, S.s_v, 0.0) + w * drive
+    s_vv = ns.where(keep, S.s_vv, 0.0) + w * drive * drive
+    s_d = ns.where(keep, S.s_d, 0.0) + w * dh
+    s_dd = ns.where(keep, S.s_dd, 0.0) + w * dh * dh
+    s_dv = ns.where(keep, S.s_dv, 0.0) + w * dh * drive
+    s_ri = ns.where(keep, S.s_ri, 0.0) + w * ri * iv
+    s_ii = ns.where(keep, S.s_ii, 0.0) + w * iv * iv
+    enc = ns.where(new, ns.where(enc_now, 1.0, 0.0),
+                   ns.where(ns.land(pending, enc_now), 1.0, S.enc))
+    half = n_iso == math.floor(cfg.iso_ticks / 2)
+    x_mid = ns.where(ns.land(pending, half), xh, S.x_mid)
+    d_mid = ns.where(ns.land(pending, half), dh, S.d_mid)
+    g_mid = ns.where(ns.land(pending, half), drive, S.g_mid)
+    decide = ns.land(pending, n_iso >= cfg.iso_ticks)
+    decide = ns.lor(decide, ns.land(pending, enc > 0.0))
+    cls = classify(ns, cfg, n_iso, s_v, s_vv, s_d, s_dd, s_dv, s_ri, s_ii, has_i, enc, dir0,
+                   x_mid, d_mid, g_mid, drive, xh, dh, vh, ok)
+    fault = ns.where(new, PENDING, S.fault)
+    fault = ns.where(decide, cls, fault)
+    t_det = ns.where(new, t, S.t_det)
+    # clearing (hysteresis): back inside the band for clear_ticks; STOP faults latch
+    settled = fault > 0.0
+    settled = ns.land(settled, fault != PENDING)
+    latch = ns.lor(fault == 4.0, fault == 6.0)
+    inband = ns.land(ns.abs(z) < cfg.clear_z, ns.abs(zi) < cfg.clear_z)
+    n_clear = ns.where(ns.land(settled, inband), S.n_clear + 1.0, 0.0)
+    clear = ns.land(ns.land(settled, ns.lnot(latch)), n_clear >= cfg.clear_ticks)
+    fault = ns.where(clear, 0.0, fault)
+    rearm = ns.lor(clear, new)
+    gp = ns.where(rearm, 0.0, gp)
+    gn = ns.where(rearm, 0.0, gn)
+    gip = ns.where(rearm, 0.0, gip)
+    gin = ns.where(rearm, 0.0, gin)
+    # requested mode
+    soft_now = ns.land(new, ns.land(dh * dir0 > cfg.soft_force, ns.lnot(enc_now)))
+    mode = ns.where(soft_now, 1.0, S.mode)
+    mode = ns.where(decide, ns.where(cls == 1.0, 1.0, ns.where(latch, 2.0, 0.0)), mode)
+    mode = ns.where(clear, 0.0, mode)
+    mode = ns.where(S.mode == 2.0, 2.0, mode)
+    # ---- 5. adaptation of the friction offsets (frozen while an abrupt fault is active)
+    learn_fault = ns.lor(fault == 2.0, fault == 3.0)
+    quiet = ns.land(fault == 0.0, ns.land(ns.abs(z) < cfg.freeze_z,
+                                          ns.land(gp < 0.25 * cfg.cusum_h,
+                                                  gn < 0.25 * cfg.cusum_h)))
+    adapt = ns.land(ok, ns.lor(quiet, learn_fault))
+    lam = ns.where(learn_fault, cfg.rls_lambda_fault, cfg.rls_lambda)
+    on_p = ns.land(adapt, vh > 2.0 * tw.v_reg)
+    on_n = ns.land(adapt, vh < -2.0 * tw.v_reg)
+    ap, bp, p11p, p12p, p22p = _rls(ns, on_p, phi_p, vh * wp, dh, S.ap, S.bp, S.p11p, S.p12p,
+                                    S.p22p, lam, cfg.rls_p0)
+    an, bn, p11n, p12n, p22n = _rls(ns, on_n, phi_n, vh * wn, dh, S.an, S.bn, S.p11n, S.p12n,
+                                    S.p22n, lam, cfg.rls_p0)
+    # the adapted share leaves the disturbance estimate (d is what the twin does not explain)
+    dh = dh - (phi_p * (ap - S.ap) + vh * wp * (bp - S.bp)
+               + phi_n * (an - S.an) + vh * wn * (bn - S.bn))
+    return KState(xh, vh, dh, ap, bp, an, bn, p11p, p12p, p22p, p11n, p12n, p22n, gp, gn, gip,
+                  gin, cc, S.c1, stuck, fault, mode, t_det, n_iso, enc, s_v, s_vv, s_d, s_dd,
+                  s_dv, s_ri, s_ii, dir0, x_mid, d_mid, g_mid, n_clear, z, zi,
+                  S.n_det + ns.where(new, 1.0, 0.0))
