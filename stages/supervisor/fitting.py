@@ -54,9 +54,12 @@ MIN_SECONDS = 20.0
 SIGMA_FLOOR = 15.0
 
 
-def cusum_threshold(z: np.ndarray, k: float, dt: float, arl0: float) -> tuple[float, dict[str, float]]:
+def cusum_threshold(z: np.ndarray, k: float, dt: float, arl0: float, *, safety: float = 2.0,
+                    h_min: float = 10.0) -> tuple[float, dict[str, float]]:
     """The CUSUM threshold ``h`` [sigma] of the normalised residual ``z`` for a mean time
     between false alarms ``arl0`` [s] (see the module docstring), and the design numbers.
+
+    ``h`` is at least ``safety`` times the largest excursion seen and at least ``h_min``.
 
     Examples
     --------
@@ -87,7 +90,7 @@ def cusum_threshold(z: np.ndarray, k: float, dt: float, arl0: float) -> tuple[fl
     p_u = tail.size / max(len(maxima), 1)
     arg = max(nu * p_u * arl0 * 2, 1.0)              # two sides
     h = u + beta * math.log(arg)
-    h = max(h, 2.0 * float(np.max(mx)), 10.0)
+    h = max(h, safety * float(np.max(mx)), h_min)
     return h, {"excursions_per_s": nu, "tail_quantile_u": u, "tail_mean_excess": beta,
                "largest_nominal_excursion": float(np.max(mx)), "h": h}
 
