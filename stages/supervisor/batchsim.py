@@ -114,7 +114,7 @@ def simulate_batch(params: Sequence[StageParams], reference: np.ndarray, *, dt: 
                    soft_kp: float = 2e4, soft_kd: float = 0.0, side: int = 1,
                    supervisor: Any = None, closed_loop: bool = False, has_current: bool = False,
                    current_noise: float = 0.01, voltage_noise: float = 0.05,
-                   substeps: int = 8, seed: int = 0) -> BatchRun:
+                   substeps: int = 8, seed: int = 0, record: Sequence[str] = ()) -> BatchRun:
     """Run N closed loops together.
 
     Parameters
@@ -144,6 +144,8 @@ def simulate_batch(params: Sequence[StageParams], reference: np.ndarray, *, dt: 
         RK4 steps of the plant per tick.
     seed : int
         Noise seed.
+    record : sequence of str
+        Supervisor state fields to keep at every tick (in ``extra``, arrays ``(N, n)``).
     """
     model, be = _plant(side)
     ref = np.atleast_2d(np.asarray(reference, dtype=float))
@@ -185,13 +187,13 @@ def simulate_batch(params: Sequence[StageParams], reference: np.ndarray, *, dt: 
     e_prev = np.full(N, np.nan)
     pending = np.zeros(N)
     stuck_val = np.full(N, np.nan)
-    lost = np.zeros(N)
     applied_prev = np.zeros(N)
     sup_state = None
     if supervisor is not None:
         c0 = np.floor(X[:, 2] * cpm + 1e-9)
         sup_state = supervisor.init(x0=c0 / cpm, c0=c0)
     mode = np.zeros(N)
+    rec = {f: np.zeros((N, n)) for f in record}
     fr_kind = (kinds == "friction") | (kinds == "friction_drift")
     for k in range(n):
         tk = t[k]
@@ -228,6 +230,8 @@ def simulate_batch(params: Sequence[StageParams], reference: np.ndarray, *, dt: 
             sup_state = supervisor.step(sup_state, tk, c, applied_prev,
                                         i_meas if has_current else None)
             mode = sup_state.mode
+            for f, arr in rec.items():
+                arr[:, k] = getattr(sup_state, f)
         modes[:, k] = mode
         # controller: PD on the counts, one-tick delay, saturated at 24 V
         e = ref[:, k] - c / cpm
@@ -254,6 +258,5 @@ def simulate_batch(params: Sequence[StageParams], reference: np.ndarray, *, dt: 
         U[:, 1] = np.where((kinds == "load") & on, size, 0.0)
         U[:, 2] = gate
         X = be.step_batch(X, U, P, dt=dt, substeps=substeps)
-    del lost
     return BatchRun(t, ref, pos, cnt, volt, cur, contact, modes,
-                    {"supervisor_state": sup_state})
+                    {"supervisor_state": sup_state, **rec})

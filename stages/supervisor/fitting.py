@@ -183,7 +183,7 @@ def fit_supervisor(logs: Sequence[SupervisorLog], *, params: StageParams = CALIB
     traces = [trace(cfg, log, fields=("z", "zi"), use_current=has_i)[0] for log in logs]
     z = np.concatenate([tr["z"][skip:] for tr in traces])
     k = overrides.get("cusum_k", max(base.cusum_k, 1.5 * float(np.quantile(np.abs(z), 0.999))))
-    h, info = cusum_threshold(z, k, cfg.dt, arl0)
+    h, info = cusum_threshold(z, k, cfg.dt, arl0, h_min=max(10.0, 2.0 * k))
     cfg = cfg.replace(cusum_k=k, clear_z=overrides.get("clear_z", max(base.clear_z, k)),
                       freeze_z=overrides.get("freeze_z", max(base.freeze_z, k)))
     notes: dict[str, Any] = {"logs": [log.name for log in logs], "seconds": total,

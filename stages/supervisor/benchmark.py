@@ -1,0 +1,260 @@
+"""The fault benchmark's engine: units, trajectories, the fault catalogue, runs and metrics.
+
+A *unit* is the stage with every main parameter drawn 10-20 % away from the twin's
+(:func:`draw_unit`); the supervisor is fitted to each unit on ``fit_seconds`` of its nominal
+running (:func:`fit_unit`), as it would be in the field. Fault runs (:func:`fault_runs`) put one
+fault of the catalogue (:data:`CATALOGUE`: three sizes each) at a random onset on a random
+trajectory (:func:`trajectories`: 1-cos sine, chirp, trapezoidal moves), with and without current
+sensing, in closed loop (the supervisor's requested mode is obeyed); nominal runs
+(:func:`nominal_runs`) count false alarms. ``benchmarks/faults.py`` runs it at scale and prints
+the table; ``tests/test_supervisor_benchmark.py`` runs a CI-sized subset.
+
+Examples
+--------
+>>> import numpy as np
+>>> ref = trajectories(np.random.default_rng(0), 2, 1000)
+>>> ref.shape
+(2, 1000)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..params import CALIBRATED, StageParams
+from .batch import BatchSupervisor
+from .batchsim import FaultSpec, simulate_batch
+from .config import SupervisorConfig
+from .fitting import fit_supervisor
+from .kernel import FAULT_CODES
+from .logio import SupervisorLog
+
+__all__ = ["CATALOGUE", "ABRUPT", "EXPECTED", "draw_unit", "trajectories", "fit_unit", "summarize",
+           "fault_runs", "nominal_runs", "FaultResult"]
+
+#: fault kind -> (sizes small, medium, large); walls are given as stiffness [N/m]
+CATALOGUE: dict[str, tuple[float, float, float]] = {
+    "wall_hard": (3e7, 1e8, 3e8),
+    "wall_soft": (2e6, 5e6, 1e7),
+    "load": (200.0, 400.0, 800.0),
+    "friction": (1.2, 1.5, 2.0),
+    "friction_drift": (1.2, 1.5, 2.0),
+    "encoder_lost": (5.0, 50.0, 500.0),
+    "encoder_spike": (50.0, 200.0, 1000.0),
+    "encoder_stuck": (1.0, 1.0, 1.0),
+    "supply": (20.0, 18.0, 12.0),
+    "driver": (1.0, 1.0, 1.0),
+}
+#: faults that must be detected (medium and large) and isolated
+ABRUPT = ("wall_hard", "wall_soft", "load", "friction", "encoder_lost", "encoder_spike",
+          "encoder_stuck", "supply", "driver")
+#: the class each fault should be isolated as
+EXPECTED = {"wall_hard": "obstruction", "wall_soft": "obstruction", "load": "load",
+            "friction": "friction", "friction_drift": "friction", "encoder_lost": "encoder",
+            "encoder_spike": "encoder", "encoder_stuck": "encoder", "supply": "supply",
+            "driver": "driver"}
+
+
+def draw_unit(rng: np.random.Generator, base: StageParams = CALIBRATED) -> StageParams:
+    """A unit: R, Kb = Ka, J, m, the friction levels and viscous coefficients each 10-20 % away
+    from ``base`` (random sign)."""
+    f = {k: 1 + rng.choice([-1.0, 1.0]) * rng.uniform(0.1, 0.2)
+         for k in ("R", "Kb", "J", "m", "Fc_pos", "Fc_neg", "b_pos", "b_neg")}
+    v = {k: getattr(base, k) * f[k] for k in f}
+    v["Ka"] = v["Kb"]
+    v["Fs_pos"] = v["Fc_pos"] + (base.Fs_pos - base.Fc_pos) * f["Fc_pos"]
+    v["Fs_neg"] = v["Fc_neg"] + (base.Fs_neg - base.Fc_neg) * f["Fc_neg"]
+    return base.with_values(v, name="unit")
+
+
+def trajectories(rng: np.random.Generator, N: int, n: int, dt: float = 1e-3) -> np.ndarray:
+    """N references of n ticks [m]: a third 1-cos sines (0.15-0.5 mm, 0.3-1 Hz), a third chirps
+    (0.1 -> 1.2 Hz, 0.2-0.4 mm), a third trapezoidal moves (+-0.3-0.8 mm at up to 2 mm/s and
+    20 mm/s^2, with dwells)."""
+    t = np.arange(n) * dt
+    ref = np.empty((N, n))
+    for r in range(N):
+        kind = r % 3
+        if kind == 0:
+            A, f = rng.uniform(0.15e-3, 0.5e-3), rng.uniform(0.3, 1.0)
+            ref[r] = A * (1 - np.cos(2 * np.pi * f * t))
+        elif kind == 1:
+            A, T = rng.uniform(0.2e-3, 0.4e-3), max(t[-1], 1.0)
+            f0, f1 = 0.1, 1.2
+            ph = 2 * np.pi * (f0 * t + 0.5 * (f1 - f0) / T * t ** 2)
+            ref[r] = A * (1 - np.cos(ph))
+        else:
+            ref[r] = _trapezoids(rng, t)
+    return ref
+
+
+def _trapezoids(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
+    vmax, amax = rng.uniform(1e-3, 2e-3), 20e-3
+    x = np.zeros_like(t)
+    pos, k, dt = 0.0, 0, t[1] - t[0]
+    while k < t.size:
+        target = rng.uniform(-0.8e-3, 0.8e-3)
+        d = target - pos
+        ta = vmax / amax
+        da = amax * ta * ta
+        tc = max(abs(d) - da, 0.0) / vmax
+        if abs(d) < da:
+            ta = math.sqrt(abs(d) / amax)
+            tc = 0.0
+        T = 2 * ta + tc
+        m = int(T / dt) + 1
+        tau = np.arange(m) * dt
+        vp = min(vmax, amax * ta)
+        s = np.where(tau < ta, 0.5 * amax * tau ** 2,
+                     np.where(tau < ta + tc, 0.5 * amax * ta ** 2 + vp * (tau - ta),
+                              abs(d) - 0.5 * amax * np.maximum(T - tau, 0) ** 2))
+        seg = pos + np.sign(d) * np.clip(s, 0, abs(d))
+        dwell = int(rng.uniform(0.2, 0.6) / dt)
+        seg = np.concatenate([seg, np.full(dwell, target)])
+        j = min(seg.size, t.size - k)
+        x[k:k + j] = seg[:j]
+        k += j
+        pos = target
+    return x
+
+
+def fit_unit(unit: StageParams, seconds: float = 30.0, seed: int = 0,
+             has_current: bool = False) -> SupervisorConfig:
+    """The supervisor fitted on ``seconds`` of the unit's nominal running (mixed references)."""
+    rng = np.random.default_rng(seed)
+    n = int(seconds / 1e-3)
+    third = n // 3
+    parts = trajectories(rng, 3, third)
+    ref = np.concatenate([parts[0], parts[0][-1] + parts[1] - parts[1][0],
+                          parts[0][-1] + parts[2]])[None, :]
+    out = simulate_batch([unit], ref, seed=seed)
+    log = SupervisorLog(out.t, out.voltage[0], out.counts[0], ref[0],
+                        out.current[0] + 0.01 * rng.standard_normal(out.t.size)
+                        if has_current else None, name="fit")
+    return fit_supervisor([log])
+
+
+@dataclass(frozen=True)
+class FaultResult:
+    """Per-run outcome of a fault batch."""
+
+    kind: str
+    size_index: int
+    current: bool
+    delay: np.ndarray          # detection delay [s] (nan: missed)
+    early: np.ndarray          # detections before the onset (false alarms) [count]
+    klass: list[str]           # class 100 ms after the detection
+    peak_force: np.ndarray     # largest contact force after the onset [N]
+    saturated: np.ndarray      # time at |V| >= 23.9 V after the onset [s]
+    adapt_error: np.ndarray    # friction runs: relative error of the adapted friction 2 s on
+
+
+def _true_friction(p: StageParams, v: np.ndarray) -> np.ndarray:
+    law = p.friction_law()
+    return np.abs(np.asarray(law.smooth(v, p.v_reg)))
+
+
+def fault_runs(cfg: SupervisorConfig, unit: StageParams, kind: str, size_index: int,
+               runs: int, *, has_current: bool, duration: float = 3.0,
+               seed: int = 0) -> FaultResult:
+    """``runs`` closed-loop runs of one fault of one size on one unit."""
+    rng = np.random.default_rng(seed)
+    n = int(round(duration / 1e-3))
+    ref = trajectories(rng, runs, n)
+    size = CATALOGUE[kind][size_index]
+    t = np.arange(n) * 1e-3
+    vel = np.gradient(ref, axis=1) / 1e-3
+    side = int(rng.choice([-1, 1]))
+    faults: list[FaultSpec] = []
+    for r in range(runs):
+        if kind.startswith("wall"):
+            ok = np.flatnonzero((t > 0.8) & (t < duration - 1.0) & (np.sign(vel[r]) == side)
+                                & (np.abs(vel[r]) > 2e-4))
+            t_on = float(t[rng.choice(ok)]) if ok.size else 1.5
+        else:
+            t_on = float(rng.uniform(0.8, duration - 1.2 if kind != "friction" else 0.9))
+        sz = size
+        if kind == "load":
+            sz = size * rng.choice([-1.0, 1.0])
+        if kind == "driver":
+            sz = side
+        spec_kind = {"wall_hard": "wall", "wall_soft": "wall"}.get(kind, kind)
+        faults.append(FaultSpec(spec_kind, t_on, sz, gap=2e-6))
+    out = simulate_batch([unit] * runs, ref, faults=faults, side=side,
+                         supervisor=BatchSupervisor(cfg), closed_loop=True,
+                         has_current=has_current, seed=seed,
+                         record=("fault", "n_det", "t_det", "ap", "an", "bp", "bn", "vh"))
+    f, nd, td = out.extra["fault"], out.extra["n_det"], out.extra["t_det"]
+    t_on = np.array([s.t_on for s in faults])
+    k_on = np.round(t_on / 1e-3).astype(int)
+    delay = np.full(runs, np.nan)
+    early = np.zeros(runs)
+    klass: list[str] = []
+    peak = np.zeros(runs)
+    sat = np.zeros(runs)
+    adapt = np.full(runs, np.nan)
+    for r in range(runs):
+        early[r] = nd[r, k_on[r] - 1]
+        after = np.flatnonzero(nd[r, k_on[r]:] > nd[r, k_on[r] - 1])
+        code = "none"
+        if after.size:
+            kd = k_on[r] + after[0]
+            delay[r] = td[r, kd] - t_on[r]
+            c = f[r, min(kd + 100, n - 1)]
+            code = FAULT_CODES[int(c) - 1] if 1 <= c <= 7 else "unknown"
+        klass.append(code)
+        peak[r] = float(np.max(out.contact[r, k_on[r]:]))
+        sat[r] = float(np.sum(np.abs(out.voltage[r, k_on[r]:]) >= 23.9)) * 1e-3
+        if kind == "friction" and size == 1.5 and k_on[r] + 2000 < n:
+            k2 = k_on[r] + 2000
+            v = out.extra["vh"][r, k2 - 200:k2]
+            pos = v > 0
+            da = np.where(pos, out.extra["ap"][r, k2 - 200:k2] - out.extra["ap"][r, k_on[r] - 1]
+                          + (out.extra["bp"][r, k2 - 200:k2] - out.extra["bp"][r, k_on[r] - 1]) * v,
+                          out.extra["an"][r, k2 - 200:k2] - out.extra["an"][r, k_on[r] - 1]
+                          + (out.extra["bn"][r, k2 - 200:k2] - out.extra["bn"][r, k_on[r] - 1]) * v)
+            moving = np.abs(v) > 2e-4
+            if moving.sum() > 20:
+                F0 = _true_friction(unit, v) * cfg.twin.M / _unit_mass(unit)
+                adapt[r] = float(np.median(np.abs(da[moving] - 0.5 * F0[moving])
+                                           / (1.5 * F0[moving])))
+    return FaultResult(kind, size_index, has_current, delay, early, klass, peak, sat, adapt)
+
+
+def _unit_mass(p: StageParams) -> float:
+    from .twin import TwinModel
+    return TwinModel.from_params(p).M
+
+
+def nominal_runs(cfg: SupervisorConfig, unit: StageParams, runs: int, duration: float, *,
+                 has_current: bool = False, seed: int = 0) -> tuple[float, int]:
+    """Nominal runs of one unit: simulated seconds and false alarms."""
+    rng = np.random.default_rng(seed)
+    n = int(round(duration / 1e-3))
+    out = simulate_batch([unit] * runs, trajectories(rng, runs, n),
+                         supervisor=BatchSupervisor(cfg), closed_loop=True,
+                         has_current=has_current, seed=seed)
+    return runs * duration, int(np.sum(out.extra["supervisor_state"].n_det))
+
+
+def summarize(results: Sequence[FaultResult]) -> dict[str, Any]:
+    """Per fault kind and size: detection delay p50/p95 [ms], missed, isolation accuracy."""
+    table: dict[str, Any] = {}
+    for r in results:
+        key = f"{r.kind}[{r.size_index}]{'+i' if r.current else ''}"
+        d = r.delay[np.isfinite(r.delay)]
+        table[key] = {
+            "runs": int(r.delay.size), "missed": int(np.sum(~np.isfinite(r.delay))),
+            "p50_ms": float(np.median(d) * 1e3) if d.size else math.nan,
+            "p95_ms": float(np.quantile(d, 0.95) * 1e3) if d.size else math.nan,
+            "isolated_ok": float(np.mean([k == EXPECTED[r.kind] for k in r.klass])),
+            "early": int(np.sum(r.early)),
+            "peak_force_N": float(np.median(r.peak_force)),
+            "saturated_s": float(np.median(r.saturated)),
+            "adapt_error": float(np.nanmedian(r.adapt_error)) if np.any(
+                np.isfinite(r.adapt_error)) else math.nan}
+    return table
