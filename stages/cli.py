@@ -70,7 +70,9 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     rep = reproduce(args.out, _params(args.params), sweep_duration=args.sweep_duration)
     print(rep.markdown())
-    print(f"\nfigures and report.md in {rep.outdir}")
+    from .reproduce_supervisor import reproduce_supervisor
+    print("\n" + reproduce_supervisor(args.out, _params(args.params)).markdown())
+    print(f"\nfigures, report.md and report_supervisor.md in {rep.outdir}")
     return 0
 
 
@@ -90,7 +92,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     c.add_argument("--max-nfev", type=int, default=40, help="budget of twin evaluations")
     c.add_argument("--out", default="calibrated.json", help="where to write the fitted set")
     c.set_defaults(fn=_calibrate)
-    r = sub.add_parser("reproduce", help="figures and table paper vs twin (Figs. 2-5)")
+    r = sub.add_parser("reproduce", help="figures and tables paper vs twin (Figs. 2-5, 7, 8, "
+                       "Table 3)")
     r.add_argument("--out", default="out/reproduce", help="output folder")
     r.add_argument("--params", help="parameter JSON (default: calibrated)")
     r.add_argument("--sweep-duration", type=float, default=25.0,

@@ -303,3 +303,17 @@ def test_bad_inputs_give_a_one_line_error(files, tmp_path, capsys) -> None:  # t
     unf.write_text(json.dumps(data))
     assert "not fitted" in _err(_cli("detect", str(files["quiet"]), "--supervisor", str(unf),
                                      "--events", str(tmp_path / "e.jsonl")))
+
+
+# ---------------------------------------------------------------- CI-sized benchmark subset
+def test_benchmark_subset_detects_classifies_and_stays_quiet(fitted: SupervisorConfig) -> None:
+    from stages.supervisor.benchmark import fault_runs, nominal_runs
+    hard = fault_runs(fitted, UNIT, "wall_hard", 2, 4, has_current=False, duration=2.5, seed=5)
+    assert np.all(np.isfinite(hard.delay)) and np.all(hard.delay <= 0.05)
+    assert hard.klass.count("obstruction") >= 3
+    assert np.all(hard.early == 0)
+    spike = fault_runs(fitted, UNIT, "encoder_spike", 2, 4, has_current=False, duration=2.5,
+                       seed=6)
+    assert spike.klass == ["encoder"] * 4 and np.all(spike.delay <= 0.002)
+    seconds, alarms = nominal_runs(fitted, UNIT, 4, 6.0, seed=7)
+    assert seconds == 24.0 and alarms == 0

@@ -34,7 +34,7 @@ from .kernel import FAULT_CODES
 from .logio import SupervisorLog
 
 __all__ = ["CATALOGUE", "ABRUPT", "EXPECTED", "draw_unit", "trajectories", "fit_unit", "summarize",
-           "fault_runs", "nominal_runs", "FaultResult"]
+           "fault_runs", "fault_batch", "nominal_runs", "FaultResult"]
 
 #: fault kind -> (sizes small, medium, large); walls are given as stiffness [N/m]
 CATALOGUE: dict[str, tuple[float, float, float]] = {
@@ -129,8 +129,9 @@ def fit_unit(unit: StageParams, seconds: float = 30.0, seed: int = 0,
     n = int(seconds / 1e-3)
     third = n // 3
     parts = trajectories(rng, 3, third)
-    ref = np.concatenate([parts[0], parts[0][-1] + parts[1] - parts[1][0],
-                          parts[0][-1] + parts[2]])[None, :]
+    p1 = parts[1] - parts[1][0] + parts[0][-1]                # continuous joins
+    p2 = parts[2] - parts[2][0] + p1[-1]
+    ref = np.concatenate([parts[0], p1, p2])[None, :]
     out = simulate_batch([unit], ref, seed=seed)
     log = SupervisorLog(out.t, out.voltage[0], out.counts[0], ref[0],
                         out.current[0] + 0.01 * rng.standard_normal(out.t.size)
@@ -162,67 +163,89 @@ def fault_runs(cfg: SupervisorConfig, unit: StageParams, kind: str, size_index: 
                runs: int, *, has_current: bool, duration: float = 3.0,
                seed: int = 0) -> FaultResult:
     """``runs`` closed-loop runs of one fault of one size on one unit."""
+    return fault_batch(cfg, unit, [(kind, size_index)], runs, has_current=has_current,
+                       duration=duration, seed=seed)[0]
+
+
+def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[str, int]],
+                runs: int, *, has_current: bool, duration: float = 3.0, side: int | None = None,
+                seed: int = 0) -> list[FaultResult]:
+    """``runs`` closed-loop runs of each ``(kind, size index)`` case on one unit, all in one
+    batch (walls block the motion towards ``side``, drawn at random when ``None``)."""
     rng = np.random.default_rng(seed)
     n = int(round(duration / 1e-3))
-    ref = trajectories(rng, runs, n)
-    size = CATALOGUE[kind][size_index]
+    N = runs * len(cases)
+    ref = trajectories(rng, N, n)
     t = np.arange(n) * 1e-3
     vel = np.gradient(ref, axis=1) / 1e-3
-    side = int(rng.choice([-1, 1]))
+    side = int(rng.choice([-1, 1])) if side is None else side
     faults: list[FaultSpec] = []
-    for r in range(runs):
-        if kind.startswith("wall"):
-            ok = np.flatnonzero((t > 0.8) & (t < duration - 1.0) & (np.sign(vel[r]) == side)
-                                & (np.abs(vel[r]) > 2e-4))
-            t_on = float(t[rng.choice(ok)]) if ok.size else 1.5
-        else:
-            t_on = float(rng.uniform(0.8, duration - 1.2 if kind != "friction" else 0.9))
-        sz = size
-        if kind == "load":
-            sz = size * rng.choice([-1.0, 1.0])
-        if kind == "driver":
-            sz = side
-        spec_kind = {"wall_hard": "wall", "wall_soft": "wall"}.get(kind, kind)
-        faults.append(FaultSpec(spec_kind, t_on, sz, gap=2e-6))
-    out = simulate_batch([unit] * runs, ref, faults=faults, side=side,
+    for j, (kind, si) in enumerate(cases):
+        size = CATALOGUE[kind][si]
+        for r in range(j * runs, (j + 1) * runs):
+            if kind.startswith("wall"):
+                ok = np.flatnonzero((t > 0.8) & (t < duration - 1.0)
+                                    & (np.sign(vel[r]) == side) & (np.abs(vel[r]) > 2e-4))
+                t_on = float(t[rng.choice(ok)]) if ok.size else 1.5
+            else:
+                t_on = float(rng.uniform(0.8, duration - 1.2 if kind != "friction" else 0.9))
+            sz = size
+            if kind == "load":
+                sz = size * rng.choice([-1.0, 1.0])
+            if kind == "driver":
+                sz = float(rng.choice([-1.0, 1.0]))
+            spec_kind = {"wall_hard": "wall", "wall_soft": "wall"}.get(kind, kind)
+            faults.append(FaultSpec(spec_kind, round(t_on, 3), sz, gap=2e-6))
+    out = simulate_batch([unit] * N, ref, faults=faults, side=side,
                          supervisor=BatchSupervisor(cfg), closed_loop=True,
                          has_current=has_current, seed=seed,
                          record=("fault", "n_det", "t_det", "ap", "an", "bp", "bn", "vh"))
-    f, nd, td = out.extra["fault"], out.extra["n_det"], out.extra["t_det"]
-    t_on = np.array([s.t_on for s in faults])
-    k_on = np.round(t_on / 1e-3).astype(int)
-    delay = np.full(runs, np.nan)
-    early = np.zeros(runs)
-    klass: list[str] = []
-    peak = np.zeros(runs)
-    sat = np.zeros(runs)
-    adapt = np.full(runs, np.nan)
-    for r in range(runs):
-        early[r] = nd[r, k_on[r] - 1]
-        after = np.flatnonzero(nd[r, k_on[r]:] > nd[r, k_on[r] - 1])
-        code = "none"
-        if after.size:
-            kd = k_on[r] + after[0]
-            delay[r] = td[r, kd] - t_on[r]
-            c = f[r, min(kd + 100, n - 1)]
-            code = FAULT_CODES[int(c) - 1] if 1 <= c <= 7 else "unknown"
-        klass.append(code)
-        peak[r] = float(np.max(out.contact[r, k_on[r]:]))
-        sat[r] = float(np.sum(np.abs(out.voltage[r, k_on[r]:]) >= 23.9)) * 1e-3
-        if kind == "friction" and size == 1.5 and k_on[r] + 2000 < n:
-            k2 = k_on[r] + 2000
-            v = out.extra["vh"][r, k2 - 200:k2]
-            pos = v > 0
-            da = np.where(pos, out.extra["ap"][r, k2 - 200:k2] - out.extra["ap"][r, k_on[r] - 1]
-                          + (out.extra["bp"][r, k2 - 200:k2] - out.extra["bp"][r, k_on[r] - 1]) * v,
-                          out.extra["an"][r, k2 - 200:k2] - out.extra["an"][r, k_on[r] - 1]
-                          + (out.extra["bn"][r, k2 - 200:k2] - out.extra["bn"][r, k_on[r] - 1]) * v)
-            moving = np.abs(v) > 2e-4
-            if moving.sum() > 20:
-                F0 = _true_friction(unit, v) * cfg.twin.M / _unit_mass(unit)
-                adapt[r] = float(np.median(np.abs(da[moving] - 0.5 * F0[moving])
-                                           / (1.5 * F0[moving])))
-    return FaultResult(kind, size_index, has_current, delay, early, klass, peak, sat, adapt)
+    ex = out.extra
+    onsets = np.array([s.t_on for s in faults])
+    k_on = np.round(onsets / 1e-3).astype(int)
+    results = []
+    for j, (kind, si) in enumerate(cases):
+        rows = range(j * runs, (j + 1) * runs)
+        delay = np.full(runs, np.nan)
+        early = np.zeros(runs)
+        klass: list[str] = []
+        peak = np.zeros(runs)
+        sat = np.zeros(runs)
+        adapt = np.full(runs, np.nan)
+        for i, r in enumerate(rows):
+            k0 = k_on[r]
+            early[i] = ex["n_det"][r, k0 - 1]
+            after = np.flatnonzero(ex["n_det"][r, k0:] > ex["n_det"][r, k0 - 1])
+            code = "none"
+            if after.size:
+                kd = k0 + after[0]
+                delay[i] = ex["t_det"][r, kd] - onsets[r]
+                c = ex["fault"][r, min(kd + 100, n - 1)]
+                code = FAULT_CODES[int(c) - 1] if 1 <= c <= 7 else "unknown"
+            klass.append(code)
+            peak[i] = float(np.max(out.contact[r, k0:]))
+            sat[i] = float(np.sum(np.abs(out.voltage[r, k0:]) >= 23.9)) * 1e-3
+            if kind == "friction" and CATALOGUE[kind][si] == 1.5 and k0 + 2000 < n:
+                adapt[i] = _adapt_error(cfg, unit, ex, r, k0)
+        results.append(FaultResult(kind, si, has_current, delay, early, klass, peak, sat, adapt))
+    return results
+
+
+def _adapt_error(cfg: SupervisorConfig, unit: StageParams, ex: dict[str, Any], r: int,
+                 k0: int) -> float:
+    """Relative error of the adapted friction 1.8-2 s after a 1.5x change, against the unit's
+    new friction at the same velocity (in the twin's force scale)."""
+    k2 = k0 + 2000
+    w = slice(k2 - 200, k2)
+    v = ex["vh"][r, w]
+    da = np.where(v > 0, ex["ap"][r, w] - ex["ap"][r, k0 - 1]
+                  + (ex["bp"][r, w] - ex["bp"][r, k0 - 1]) * v,
+                  ex["an"][r, w] - ex["an"][r, k0 - 1] + (ex["bn"][r, w] - ex["bn"][r, k0 - 1]) * v)
+    moving = np.abs(v) > 2e-4
+    if moving.sum() <= 20:
+        return math.nan
+    F0 = _true_friction(unit, v) * cfg.twin.M / _unit_mass(unit)
+    return float(np.median(np.abs(da[moving] - 0.5 * F0[moving]) / (1.5 * F0[moving])))
 
 
 def _unit_mass(p: StageParams) -> float:
