@@ -35,15 +35,18 @@ from stages.supervisor.benchmark import (ABRUPT, CATALOGUE, FaultResult,  # noqa
                                          summarize)
 
 
-def _cost_per_tick(cfg, n: int = 20000) -> float:  # type: ignore[no-untyped-def]
+def _cost_per_tick(cfg, n: int = 20000) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    """CPU time and wall time per scalar supervisor tick [s] (the CPU time is what the tick
+    costs; the wall time also counts the other processes of a loaded machine)."""
     sup = TwinSupervisor(cfg)
     s = sup.init()
     cpm = cfg.twin.counts_per_metre
-    t0 = time.perf_counter()
-    for k in range(n):
-        c = int(2000 * math.sin(k * 1e-3 * 3.0))
-        s = sup.step(s, k * 1e-3, Measurement(k * 1e-3, c, c / cpm), 0.0, 3.0)[1]
-    return (time.perf_counter() - t0) / n
+    ms = [Measurement(k * 1e-3, c, c / cpm)
+          for k, c in ((k, int(2000 * math.sin(k * 3e-3))) for k in range(n))]
+    t0, c0 = time.perf_counter(), time.process_time()
+    for m in ms:
+        s = sup.step(s, m.t, m, 0.0, 3.0)[1]
+    return (time.process_time() - c0) / n, (time.perf_counter() - t0) / n
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -106,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\r  nominal hours {secs / 3600:.2f}/{args.hours:g}", end="", file=sys.stderr)
     print(file=sys.stderr)
     t_nom = time.perf_counter() - t_start - t_fit - t_faults
-    cost = _cost_per_tick(cfgs[(0, False)])
+    cost, cost_wall = _cost_per_tick(cfgs[(0, False)])
     iso = [v["isolated_ok"] for k, v in table.items()
            if k.split("[")[0] in ABRUPT and not k.startswith("encoder_lost[0")]
     hard = [v for k, v in table.items() if k.startswith("wall_hard")]
@@ -120,7 +123,8 @@ def main(argv: list[str] | None = None) -> int:
         "missed medium/large abrupt faults": missed_ml,
         "isolation correct 100 ms after detection (abrupt, mean)": float(np.mean(iso)),
         "adapted friction error 2 s after 1.5x [-]": float(np.nanmax(adapt)),
-        "supervisor cost per tick, Python [us]": cost * 1e6,
+        "supervisor cost per tick, Python, CPU time [us]": cost * 1e6,
+        "supervisor cost per tick, Python, wall time (loaded machine) [us]": cost_wall * 1e6,
         "wall time [s]": time.perf_counter() - t_start,
         "fit / faults / nominal [s]": f"{t_fit:.0f} / {t_faults:.0f} / {t_nom:.0f}"}
     meta = machine_meta(1)

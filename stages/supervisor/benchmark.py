@@ -215,6 +215,12 @@ def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[
         for i, r in enumerate(rows):
             k0 = k_on[r]
             early[i] = ex["n_det"][r, k0 - 1]
+            if kind.startswith("wall"):                 # the fault begins at first contact
+                touch = np.flatnonzero(out.contact[r, k0:] > 0.0)
+                if not touch.size:
+                    klass.append("no contact")
+                    continue
+                onsets[r] = (k0 + touch[0]) * 1e-3
             after = np.flatnonzero(ex["n_det"][r, k0:] > ex["n_det"][r, k0 - 1])
             code = "none"
             if after.size:
@@ -270,11 +276,14 @@ def summarize(results: Sequence[FaultResult]) -> dict[str, Any]:
     for r in results:
         key = f"{r.kind}[{r.size_index}]{'+i' if r.current else ''}"
         d = r.delay[np.isfinite(r.delay)]
+        touched = np.array([k != "no contact" for k in r.klass])
         table[key] = {
-            "runs": int(r.delay.size), "missed": int(np.sum(~np.isfinite(r.delay))),
+            "runs": int(np.sum(touched)),
+            "missed": int(np.sum(~np.isfinite(r.delay) & touched)),
             "p50_ms": float(np.median(d) * 1e3) if d.size else math.nan,
             "p95_ms": float(np.quantile(d, 0.95) * 1e3) if d.size else math.nan,
-            "isolated_ok": float(np.mean([k == EXPECTED[r.kind] for k in r.klass])),
+            "isolated_ok": float(np.mean([k == EXPECTED[r.kind] for k in r.klass
+                                          if k != "no contact"])),
             "early": int(np.sum(r.early)),
             "peak_force_N": float(np.median(r.peak_force)),
             "saturated_s": float(np.median(r.saturated)),

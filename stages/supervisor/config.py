@@ -118,7 +118,7 @@ class SupervisorConfig:
     rls_lambda: float = 0.9995
     rls_lambda_fault: float = 0.995
     rls_p0: float = 1e4
-    soft_force: float = 50.0
+    soft_force: float = 1500.0
     k_wall: float = 1.5e6
     v_stop: float = 3e-4
     arl0: float = 3.6e6

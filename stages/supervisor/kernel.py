@@ -17,7 +17,9 @@ What happens in one tick (every symbol of the state is a field of :class:`KState
 3. the normalised residual ``z = d / sigma(v)`` into a two-sided CUSUM; with current sensing the
    electrical residual ``i - (V/R - Kb N v / R)`` into a second CUSUM;
 4. a detection opens an isolation window of ``iso_ticks``, at the end of which the signature
-   table (:mod:`.isolation`) names the fault; the requested mode follows (:mod:`.policy`);
+   table (:mod:`.isolation`) names the fault; the requested mode follows (obstruction: soft,
+   encoder or driver fault: stop, latched; otherwise stiff; back to stiff once the residual
+   has stayed in its band for ``clear_ticks``);
 5. the friction offsets are adapted by recursive least squares when no abrupt fault is active
    (or after the fault was isolated as a friction or load change).
 """
@@ -85,6 +87,10 @@ class _Scalar:
     def lnot(a: Any) -> Any:
         return not a
 
+    @staticmethod
+    def any(a: Any) -> bool:
+        return bool(a)
+
 
 class _Vector:
     """The namespace of a batch: numpy arrays."""
@@ -101,6 +107,7 @@ class _Vector:
     land = staticmethod(np.logical_and)
     lor = staticmethod(np.logical_or)
     lnot = staticmethod(np.logical_not)
+    any = staticmethod(np.any)
 
 
 SCALAR = _Scalar()
@@ -304,7 +311,7 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     decide = ns.land(pending, n_iso >= cfg.iso_ticks)
     decide = ns.lor(decide, ns.land(pending, enc > 0.0))
     cls = classify(ns, cfg, n_iso, s_v, s_vv, s_d, s_dd, s_dv, s_ri, s_ii, has_i, enc, dir0,
-                   x_mid, d_mid, g_mid, drive, xh, dh, vh, ok)
+                   x_mid, d_mid, g_mid, drive, xh, dh, vh, ok) if ns.any(decide) else 0.0
     fault = ns.where(new, PENDING, S.fault)
     fault = ns.where(decide, cls, fault)
     t_det = ns.where(new, t, S.t_det)
@@ -337,9 +344,11 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     on_p = ns.land(adapt, vh > 2.0 * tw.v_reg)
     on_n = ns.land(adapt, vh < -2.0 * tw.v_reg)
     ap, bp, p11p, p12p, p22p = _rls(ns, on_p, phi_p, vh * wp, dh, S.ap, S.bp, S.p11p, S.p12p,
-                                    S.p22p, lam, cfg.rls_p0)
+                                    S.p22p, lam, cfg.rls_p0) if ns.any(on_p) else (
+        S.ap, S.bp, S.p11p, S.p12p, S.p22p)
     an, bn, p11n, p12n, p22n = _rls(ns, on_n, phi_n, vh * wn, dh, S.an, S.bn, S.p11n, S.p12n,
-                                    S.p22n, lam, cfg.rls_p0)
+                                    S.p22n, lam, cfg.rls_p0) if ns.any(on_n) else (
+        S.an, S.bn, S.p11n, S.p12n, S.p22n)
     # the adapted share leaves the disturbance estimate (d is what the twin does not explain)
     dh = dh - (phi_p * (ap - S.ap) + vh * wp * (bp - S.bp)
                + phi_n * (an - S.an) + vh * wn * (bn - S.bn))

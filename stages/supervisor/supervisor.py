@@ -13,8 +13,8 @@ clearings, switches and adaptations of this tick; ``verdict.residuals`` the dist
 [N], its normalised value and the CUSUM statistics, the observer velocity and, with current
 sensing, the electrical residual.
 
-The arithmetic is :func:`stages.supervisor.kernel.tick` on floats (about 20-30 us per tick in
-CPython; ``benchmarks/faults.py`` measures it).
+The arithmetic is :func:`stages.supervisor.kernel.tick` on floats (about 16 us of CPU time per
+tick in CPython; ``benchmarks/faults.py`` measures it).
 
 Examples
 --------
