@@ -317,3 +317,19 @@ def test_benchmark_subset_detects_classifies_and_stays_quiet(fitted: SupervisorC
     assert spike.klass == ["encoder"] * 4 and np.all(spike.delay <= 0.002)
     seconds, alarms = nominal_runs(fitted, UNIT, 4, 6.0, seed=7)
     assert seconds == 24.0 and alarms == 0
+
+
+def test_the_runner_of_stages_sim_obeys_the_supervisor(fitted: SupervisorConfig) -> None:
+    # the one closed-loop runner, its WallFault and its mode switching, driven by this supervisor
+    from stages.faults import WallFault
+    from stages.supervisor import EventKind
+    model = build_stage(UNIT, obstruction=None)
+    wall = Wall(gap=2e-6, side=1, stiffness=1e8, t_on=0.8)
+    res = run_closed_loop(model, lambda t: 0.4e-3 * (1 - math.cos(2 * math.pi * 0.5 * t)), 1.2,
+                          {Mode.STIFF: STIFF, Mode.SOFT: SOFT}, faults=WallFault(wall),
+                          supervisor=TwinSupervisor(fitted))
+    iso = [e for e in res.events if e.kind is EventKind.ISOLATION]
+    assert iso and iso[0].fault is not None and iso[0].fault.value == "obstruction"
+    det = next(e.t for e in res.events if e.kind is EventKind.DETECTION)
+    assert 0.8 <= det <= 0.83
+    assert "soft" in list(res.mode)
