@@ -7,6 +7,8 @@ Usage::
     stage-twin calibrate --out FILE [--params FILE] [--free Kb,Ka,R,...] [--max-nfev 40]
                          [--allow-miss]
     stage-twin reproduce [--out DIR] [--params FILE] [--sweep-duration 25]
+    stage-twin supervisor fit NOMINAL.csv... --out supervisor.json [--params PARAMS.json]
+    stage-twin supervisor detect LOG.csv... --supervisor supervisor.json --events EVENTS.jsonl
     stage-twin --version
 
 Exit codes: 0 success; 1 failure (bad data, a numeric failure, calibration targets missed);
@@ -271,8 +273,11 @@ def _reproduce(args: argparse.Namespace) -> int:
     p = _params(check_in_file(args.params, "--params") if args.params else None)
     with atomic_dir(out) as tmp:
         rep = reproduce(tmp, p, sweep_duration=sweep, progress=not args.quiet)
+        from .reproduce_supervisor import reproduce_supervisor
+        sup = reproduce_supervisor(tmp, p)
     print(rep.markdown())
-    print(f"\nfigures and report.md in {out}")
+    print("\n" + sup.markdown())
+    print(f"\nfigures, report.md and report_supervisor.md in {out}")
     return EXIT_OK
 
 
@@ -329,7 +334,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--quiet", action="store_true", help="no progress bars")
     c.set_defaults(handler=_calibrate)
     r = sub.add_parser("reproduce", formatter_class=HelpFormatter,
-                       help="figures and table paper vs twin (Figs. 2-5)",
+                       help="figures and tables paper vs twin (Figs. 2-5, 7, 8, Table 3)",
                        description="Run the twin through the paper's experiments, write the "
                        "figures and report.md, print the table paper vs twin.")
     r.add_argument("--out", default="out/reproduce", help="output folder")
