@@ -75,6 +75,8 @@ def _reproduce(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``stage-twin``; returns the exit status."""
     ap = argparse.ArgumentParser(prog="stage-twin", description=__doc__.split("\n")[0])
+    from . import __version__
+    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     a = sub.add_parser("identify", help="friction from constant-voltage logs (Sec. 3.2)")
     a.add_argument("logs", nargs="+", help="CSV logs: time [s], voltage [V], counts [-]")
