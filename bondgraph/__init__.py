@@ -9,12 +9,13 @@ from .causality import Causality, StorageCausality, assign_causality
 from .elements import (C, GY, MGY, MTF, TF, De, Df, Element, ElementPort, I, Junction,
                        OneJunction, R, Se, Sf, StorageState, ZeroJunction)
 from .errors import (AlgebraicLoopError, BondGraphError, CausalityError,
-                     DerivativeCausalityError, InputError, ModelError, ParameterError,
-                     PortConnectionError, SimulationError)
+                     DerivativeCausalityError, DimensionError, InputError, ModelError,
+                     ParameterError, PortConnectionError, SimulationError, UnitError)
 from .graph import Bond, BondGraph, Topology
 from .linear import LinearSystem, SymbolicLinearSystem
 from .odesystem import ODESystem
 from .symbols import Input, Output, Parameter, StateVar
+from .units import Q
 
 __all__ = [
     "AlgebraicLoopError", "Bond", "BondGraph", "BondGraphError", "C", "Causality",
@@ -22,9 +23,10 @@ __all__ = [
     "Input", "InputError", "Junction", "LinearSystem", "MGY", "MTF", "ModelError", "ODESystem",
     "OneJunction", "Output", "Parameter", "ParameterError", "PortConnectionError", "R", "Se",
     "Sf", "SimulationError", "StateVar", "StorageCausality", "StorageState",
-    "SymbolicLinearSystem", "TF", "Topology", "ZeroJunction", "assign_causality",
+    "SymbolicLinearSystem", "TF", "Topology", "ZeroJunction", "assign_causality", "__version__",
+    "Q", "UnitError", "DimensionError",
 ]
-__version__ = "0.1.0"
+from ._version import __version__  # noqa: E402
 
 from .numeric import BoundModel, numeric_functions  # noqa: E402
 from .signals import Constant, Sampled, Signal, TimeFunction  # noqa: E402

@@ -11,6 +11,7 @@ import sympy
 
 from .errors import ModelError
 from .symbols import Input, Parameter, as_expr
+from .units import is_quantity, to_unit
 
 __all__ = ["Element", "ElementPort", "Value", "Law"]
 
@@ -33,6 +34,8 @@ def _collect(value: Any, qualified: str, unit: str, allow_input: bool,
              params: list[Parameter], inputs: list[Input], owner: str,
              **range_: Any) -> sympy.Expr:
     """Turn an element argument into an expression, registering the parameters it makes."""
+    if is_quantity(value):  # converted to the element's unit (SI base when undeclared)
+        value = to_unit(value, unit, what=f"element {owner!r}: {qualified.split('.')[-1]}")
     if isinstance(value, Parameter):
         params.append(value)
         return value.symbol
@@ -110,6 +113,9 @@ def _law_params(owner: str, params: Mapping[str, Value] | None, plist: list[Para
             raise ModelError(f"element {owner!r}: law parameter name {key!r} is not an identifier")
         if isinstance(val, Parameter):
             pmap[key] = val
+        elif is_quantity(val):  # an undeclared unit: kept in SI base units
+            pmap[key] = Parameter(f"{owner}.{key}", to_unit(val, "", what=f"element {owner!r}: "
+                                                           f"law parameter {key}"))
         else:
             pmap[key] = Parameter(f"{owner}.{key}", float(as_expr(val)))
         plist.append(pmap[key])

@@ -21,6 +21,7 @@ import sympy
 from .element_base import Element, ElementPort, Law, Value, _collect, _law_expr, _law_params
 from .errors import ModelError, ParameterError
 from .symbols import Input, Parameter
+from .units import to_unit
 from .twoports import GY, MGY, MTF, TF
 
 __all__ = [
@@ -280,7 +281,8 @@ def _storage_init(el: Any, role: str, value: Any, energy: str, coenergy: str) ->
     if el.state_name is None:
         suffix = energy if el.state is StorageState.ENERGY else coenergy
         object.__setattr__(el, "state_name", f"{el.name}.{suffix}")
-    object.__setattr__(el, "start", float(el.start))
+    object.__setattr__(el, "start", to_unit(el.start, el.state_unit,
+                                            what=f"{type(el).__name__} {el.name!r}: start"))
     el._finish(ps, us)
 
 

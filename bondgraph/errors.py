@@ -18,6 +18,8 @@ __all__ = [
     "ParameterError",
     "InputError",
     "SimulationError",
+    "UnitError",
+    "DimensionError",
 ]
 
 
@@ -58,6 +60,14 @@ class AlgebraicLoopError(ModelError):
 
 class ParameterError(BondGraphError, ValueError):
     """A parameter value or override is invalid (unknown name, wrong sign, not finite)."""
+
+
+class UnitError(ParameterError):
+    """A quantity's unit is unknown, or not convertible to the unit the model expects."""
+
+
+class DimensionError(ModelError):
+    """A derived equation is dimensionally inconsistent (it adds volts to amperes)."""
 
 
 class InputError(BondGraphError, ValueError):

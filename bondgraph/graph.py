@@ -176,10 +176,19 @@ class BondGraph:
         from .causality import assign_causality
         return assign_causality(self.topology())
 
-    def compile(self) -> "ODESystem":
-        """Derive the reduced explicit ODE of this bond graph."""
+    def compile(self, *, check_units: bool = True) -> "ODESystem":
+        """Derive the reduced explicit ODE of this bond graph.
+
+        With ``check_units`` (the default) every derived equation is checked for dimensional
+        consistency (:func:`bondgraph.dimensions.check_dimensions`), which raises a
+        :class:`~bondgraph.errors.DimensionError` naming the element and the offending term.
+        """
         from .derive import derive
-        return derive(self.causality(), name=self.name)
+        system = derive(self.causality(), name=self.name)
+        if check_units:
+            from .dimensions import check_dimensions
+            check_dimensions(system)
+        return system
 
 
 def validate(topo: Topology) -> None:

@@ -13,6 +13,7 @@ from typing import Any
 import sympy
 
 from .errors import ModelError, ParameterError
+from .units import is_quantity, to_unit
 
 __all__ = ["Parameter", "Input", "StateVar", "Output", "as_expr", "real_symbol"]
 
@@ -52,10 +53,12 @@ class Parameter(_Arithmetic):
     ----------
     name : str
         Qualified name, e.g. ``"motor.R"``; unique within a model.
-    value : float
-        Default value [unit], overridable at simulate time without recompiling.
+    value : float or pint.Quantity
+        Default value [unit], overridable at simulate time without recompiling. A quantity
+        with a unit (:func:`bondgraph.units.Q`) is converted to ``unit``.
     unit : str
-        Unit for documentation and export, e.g. ``"Ohm"``.
+        Unit of the value, e.g. ``"Ohm"``; ``"1"`` for dimensionless, ``""`` for undeclared
+        (then the dimensional check skips the terms it appears in).
     description : str
         One line saying what the parameter is.
     minimum, maximum : float, optional
@@ -68,6 +71,9 @@ class Parameter(_Arithmetic):
     >>> lead = Parameter("screw.lead", 0.002, "m", minimum=0.0, exclusive_minimum=True)
     >>> (lead / 2).free_symbols == {lead.symbol}
     True
+    >>> from bondgraph.units import Q
+    >>> Parameter("screw.lead", Q(2, "mm"), "m").value
+    0.002
     """
 
     name: str
@@ -88,6 +94,8 @@ class Parameter(_Arithmetic):
     def check(self, value: Any) -> float:
         """``value`` as a float if it is a finite number in the admissible range, else
         :class:`ParameterError` naming this parameter."""
+        if is_quantity(value):
+            value = to_unit(value, self.unit, what=f"parameter {self.name!r}")
         if isinstance(value, (str, bytes)):
             raise ParameterError(f"parameter {self.name!r}: value {value!r} is a string, not "
                                  "a number; give a float (text never becomes a value)")

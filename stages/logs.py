@@ -11,9 +11,11 @@ metadata (never evaluated)::
     0.001,24.0,3,1.52
 
 ``time``, ``voltage`` and ``counts`` are required, ``current`` is optional; columns may come in any
-order. Reading checks every cell and reports the first problem by line and column, with the fix:
-a missing or unknown column, a wrong unit, a non-numeric or non-finite cell, a non-integer count,
-or time that does not increase strictly.
+order. A column may be logged in any unit convertible to its own (``time [ms]``, ``voltage [mV]``,
+``current [mA]``) and is converted on reading (:mod:`stages.units`). Reading checks every cell and
+reports the first problem by line and column, with the fix: a missing or unknown column, a unit
+of the wrong dimension, a non-numeric or non-finite cell, a non-integer count, or time that does
+not increase strictly.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from typing import Iterable, Mapping
 import numpy as np
 
 from .errors import StageError
+from .units import column_scale
 
 __all__ = ["StageLog", "LogFormatError", "read_log", "write_log", "COLUMNS", "MAGIC"]
 
@@ -164,7 +167,8 @@ def write_log(path: str | os.PathLike[str], log: StageLog) -> Path:
     return path
 
 
-def _parse_header(cells: list[str], where: str, lineno: int) -> list[str]:
+def _parse_header(cells: list[str], where: str, lineno: int,
+                  scales: dict[str, float]) -> list[str]:
     names: list[str] = []
     for j, cell in enumerate(cells, start=1):
         text = cell.strip()
@@ -176,10 +180,12 @@ def _parse_header(cells: list[str], where: str, lineno: int) -> list[str]:
         if name not in COLUMNS:
             raise LogFormatError(f"{where}:{lineno}: column {j} {name!r} is not a log column; "
                                  f"allowed: {', '.join(f'{c} [{u}]' for c, (u, _) in COLUMNS.items())}")
-        want = COLUMNS[name][0]
-        if unit != want:
-            raise LogFormatError(f"{where}:{lineno}: column {j} {name!r} is in [{unit}] but must "
-                                 f"be in [{want}]; convert the column and fix the header")
+        want = COLUMNS[name][0]  # a convertible unit is scaled into it (stages.units)
+        scales[name] = column_scale(unit, want, error=LogFormatError,
+                                    what=f"{where}:{lineno}: column {j} {name!r} in [{unit}]")
+        if name == "counts" and scales[name] != 1.0:
+            raise LogFormatError(f"{where}:{lineno}: column {j} (counts) is in [{unit}]; log raw "
+                                 "encoder counts [-]")
         if name in names:
             raise LogFormatError(f"{where}:{lineno}: column {j} {name!r} appears twice")
         names.append(name)
@@ -218,6 +224,7 @@ def read_log(path: str | os.PathLike[str], *, name: str | None = None) -> StageL
     header: list[str] | None = None
     cols: dict[str, list[float]] = {}
     header_line = 0
+    scales: dict[str, float] = {}
     for lineno, row in enumerate(csv.reader(io.StringIO(text)), start=1):
         if not row or all(not c.strip() for c in row):
             continue
@@ -230,7 +237,7 @@ def read_log(path: str | os.PathLike[str], *, name: str | None = None) -> StageL
                     meta[k.strip()] = v.strip()
             continue
         if header is None:
-            header = _parse_header(row, where, lineno)
+            header = _parse_header(row, where, lineno, scales)
             header_line = lineno
             cols = {c: [] for c in header}
             continue
@@ -259,6 +266,6 @@ def read_log(path: str | os.PathLike[str], *, name: str | None = None) -> StageL
                              "columns, e.g. 'time [s],voltage [V],counts [-]'")
     if len(cols["time"]) < 2:
         raise LogFormatError(f"{where}: {len(cols['time'])} data line(s); a log needs at least 2")
-    return StageLog(np.array(cols["time"]), np.array(cols["voltage"]), np.array(cols["counts"]),
-                    np.array(cols["current"]) if "current" in cols else None, meta,
+    arr = {c: np.array(v) * scales.get(c, 1.0) for c, v in cols.items()}
+    return StageLog(arr["time"], arr["voltage"], arr["counts"], arr.get("current"), meta,
                     name or path.name)

@@ -27,6 +27,7 @@ from bondgraph.friction import FrictionBranch, FrictionLaw
 from bondgraph.components.leadscrew import thread_efficiencies
 
 from .errors import StageParameterError
+from .units import parameter_value
 
 __all__ = ["ParamInfo", "StageParams", "TABLE2", "CALIBRATED", "load_params", "PARAM_INFO",
            "screw_efficiencies"]
@@ -278,7 +279,12 @@ class StageParams:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str = "<dict>") -> "StageParams":
-        """Read the format written by :meth:`to_dict`; units must match :data:`PARAM_INFO`."""
+        """Read the format written by :meth:`to_dict`.
+
+        A value may be given in any unit convertible to the one of :data:`PARAM_INFO`, either
+        as a number with a ``"unit"`` entry (``{"value": 470, "unit": "mOhm"}``) or as text
+        (``{"value": "470 mOhm"}``); it is converted to that unit (see :mod:`stages.units`).
+        """
         if not isinstance(data, Mapping) or not isinstance(data.get("parameters"), Mapping):
             raise StageParameterError(f"{source}: expected an object with a 'parameters' "
                                       "mapping {name: {value, unit, description, fitted_to}}")
@@ -293,14 +299,10 @@ class StageParams:
         for n, entry in ps.items():
             if not isinstance(entry, Mapping) or "value" not in entry:
                 raise StageParameterError(f"{source}: parameter {n!r} needs a 'value'")
-            unit = entry.get("unit", _SPEC[n][0])
-            if unit != _SPEC[n][0]:
-                raise StageParameterError(f"{source}: parameter {n!r} has unit {unit!r}; it "
-                                          f"must be given in {_SPEC[n][0]!r}")
-            if isinstance(entry["value"], (bool, str)):
-                raise StageParameterError(f"{source}: parameter {n!r}: value must be a number, "
-                                          f"got {entry['value']!r}")
-            vals[n] = entry["value"]
+            unit = _SPEC[n][0]  # a value in a convertible unit is converted (stages.units)
+            vals[n] = parameter_value(entry["value"], entry.get("unit"), unit,
+                                      what=f"{source}: parameter {n!r}",
+                                      error=StageParameterError)
             info[n] = ParamInfo(unit, str(entry.get("description", _SPEC[n][1])),
                                 str(entry.get("fitted_to", "")))
         return cls(**vals, name=str(data.get("name", "unnamed")), info=info)

@@ -43,8 +43,10 @@ def _write(tmp_path: Path, text: str) -> Path:
 
 @pytest.mark.parametrize("text, match", [
     ("time [s],voltage [V]\n0,1\n", r"bad.csv:1: missing column\(s\) counts \[-\]"),
-    ("time [s],voltage [mV],counts [-]\n0,1,0\n",
-     r"bad.csv:1: column 2 'voltage' is in \[mV\] but must be in \[V\]"),
+    ("time [s],voltage [A],counts [-]\n0,1,0\n",
+     r"bad.csv:1: column 2 'voltage' in \[A\]: \[A\] cannot be converted to \[V\]"),
+    ("time [s],voltage [V],counts [mm]\n0,1,0\n",
+     r"bad.csv:1: column 3 'counts' in \[mm\]: \[mm\] cannot be converted to \[-\]"),
     ("time,voltage [V],counts [-]\n0,1,0\n", r"bad.csv:1: column 1 header 'time' has no unit"),
     ("time [s],voltage [V],counts [-],speed [m/s]\n0,1,0,0\n",
      r"column 4 'speed' is not a log column"),

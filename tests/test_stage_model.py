@@ -64,10 +64,10 @@ def test_params_errors_name_the_parameter(tmp_path):
     with pytest.raises(StageParameterError, match="'xi' is an efficiency"):
         CALIBRATED.replace(xi=1.3)
     data = CALIBRATED.to_dict()
-    data["parameters"]["L"]["unit"] = "mH"
+    data["parameters"]["L"]["unit"] = "F"
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(data))
-    with pytest.raises(StageParameterError, match="'L' has unit 'mH'"):
+    with pytest.raises(StageParameterError, match=r"parameter 'L' \(its 'unit' entry\): \[F\] cannot be converted to \[H\]"):
         StageParams.from_json(path)
 
 

@@ -27,6 +27,7 @@ from ..elements import Junction, OneJunction, ZeroJunction
 from ..errors import ModelError, ParameterError, PortConnectionError
 from ..graph import BondGraph
 from ..symbols import Input, Parameter, as_expr
+from ..units import is_quantity, to_unit
 
 __all__ = ["Domain", "Port", "Component", "Subsystem", "Model", "BuildContext", "POSITIVE",
            "NONNEGATIVE", "EFFICIENCY"]
@@ -118,6 +119,8 @@ def check_value(owner: Component, role: str, value: Any, unit: str, *, positive:
     """Check a component parameter at construction; raise :class:`ParameterError` if bad."""
     if isinstance(value, Parameter):
         v = value.value
+    elif is_quantity(value):
+        v = to_unit(value, unit, what=f"{type(owner).__name__} {owner.name!r}: parameter {role}")
     elif isinstance(value, Input):
         if not allow_input:
             raise ParameterError(f"{type(owner).__name__} {owner.name!r}: {role} cannot be an "
@@ -210,11 +213,18 @@ class BuildContext:
               maximum: float | None = None, exclusive_minimum: bool = False) -> Any:
         """The parameter ``<component>.<role>`` for ``value`` (a number becomes a Parameter).
 
+        A quantity with a unit (:func:`bondgraph.units.Q`) is converted to ``unit``; one whose
+        dimension differs raises :class:`~bondgraph.errors.UnitError` naming the component,
+        the parameter and both units.
+
         ``minimum``, ``maximum`` and ``exclusive_minimum`` give its admissible range, which is
         checked again for every override at simulate time.
         """
         if isinstance(value, (Parameter, Input)):
             return value
+        if is_quantity(value):  # converted to the declared (SI) unit of the parameter
+            value = to_unit(value, unit, what=f"{type(comp).__name__} {comp.name!r}: "
+                                              f"parameter {role}")
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return Parameter(f"{self.qual(comp)}.{role}", float(value), unit, description,
                              minimum, maximum, exclusive_minimum)
@@ -341,9 +351,13 @@ class Model:
             bg = _simplify(bg)
         return bg
 
-    def compile(self, *, simplify: bool = True) -> Any:
-        """Translate, assign causality and derive the reduced ODE (an ``ODESystem``)."""
-        return self.bond_graph(simplify=simplify).compile()
+    def compile(self, *, simplify: bool = True, check_units: bool = True) -> Any:
+        """Translate, assign causality and derive the reduced ODE (an ``ODESystem``).
+
+        With ``check_units`` (the default) the derived equations are checked for dimensional
+        consistency (see :mod:`bondgraph.dimensions`).
+        """
+        return self.bond_graph(simplify=simplify).compile(check_units=check_units)
 
 
 def _flatten(model: Model, prefix: str, qual: dict[int, str], leaves: list[Component],
