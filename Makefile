@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: venv test typecheck demo bench examples reproduce calibrate clean
+.PHONY: venv test typecheck demo bench examples reproduce calibrate clean docs docs-clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -35,5 +35,19 @@ calibrate: $(STAMP)
 bench: $(STAMP)
 	MPLBACKEND=Agg $(PY) benchmarks/run_all.py
 
-clean:
+# the documentation site (Sphinx + numpydoc + sphinx-gallery): warnings are errors, the gallery
+# runs, every internal link and cross-reference must resolve; output in docs/_build/html
+DOCS_STAMP = $(VENV)/.docs-installed
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install -q -e ".[docs]"
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	MPLBACKEND=Agg $(PY) -m sphinx -W --keep-going -q -b html docs docs/_build/html
+	@echo "docs: docs/_build/html/index.html"
+
+docs-clean:
+	rm -rf docs/_build docs/auto_examples docs/generated docs/sg_execution_times.rst
+
+clean: docs-clean
 	rm -rf $(VENV) build *.egg-info out

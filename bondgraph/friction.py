@@ -1,6 +1,6 @@
 """Friction laws: Coulomb + viscous + static band / Stribeck, with separate parameters per direction.
 
-The law, for a relative velocity ``v`` [m/s or rad/s] of the two rubbing surfaces, is
+The law, for a relative velocity ``v`` [m/s or rad/s] of the two rubbing surfaces, is::
 
     F(v) = sign(v) * (Fc + (Fs - Fc) * exp(-(|v| / vs)**d)) + b * v
 

@@ -38,7 +38,7 @@ from .errors import UnitError
 
 __all__ = ["Q", "registry", "is_quantity", "to_unit", "parse_quantity", "parse_unit",
            "conversion_factor", "dimensionality", "same_dimension", "BASE_DIMENSIONS",
-           "format_dimension"]
+           "format_dimension", "unit_of", "axis_label"]
 
 #: the base dimensions of the SI, in the order :func:`dimensionality` uses
 BASE_DIMENSIONS: tuple[str, ...] = ("[length]", "[mass]", "[time]", "[current]",
@@ -245,3 +245,39 @@ def format_dimension(dim: tuple[float, ...] | None) -> str:
     text = "*".join(parts) or "1"
     named = _NAMED.get(tuple(dim[:4])) if not any(dim[4:]) else None
     return f"{text} ({named})" if named and named != text else text
+
+
+def unit_of(system: Any, name: str) -> str:
+    """The declared unit of the state, output, input or parameter ``name`` of ``system``.
+
+    Raises :class:`UnitError` if ``system`` has no such variable; ``""`` if it has no unit.
+
+    Examples
+    --------
+    >>> from bondgraph.library import rc_circuit
+    >>> unit_of(rc_circuit().compile(), "C.v")
+    'V'
+    """
+    for group in (system.states, system.outputs, system.inputs, system.parameters):
+        for v in group:
+            if v.name == name:
+                return str(v.unit)
+    known = [v.name for g in (system.states, system.outputs, system.inputs) for v in g]
+    raise UnitError(f"system {system.name!r} has no variable {name!r}; known: "
+                    f"{', '.join(known[:12])}{' ...' if len(known) > 12 else ''}")
+
+
+def axis_label(system: Any, name: str, label: str | None = None) -> str:
+    """A plot axis label with the unit in brackets: ``"C1.v [V]"`` (``[-]`` if dimensionless).
+
+    Examples
+    --------
+    >>> from bondgraph.library import rc_circuit
+    >>> axis_label(rc_circuit().compile(), "C.v", "capacitor voltage")
+    'capacitor voltage [V]'
+    """
+    unit = unit_of(system, name)
+    text = label or name
+    if unit in ("1", "-"):
+        return f"{text} [-]"
+    return f"{text} [{unit}]" if unit else text

@@ -7,7 +7,7 @@ where it comes from (``fitted_to``). Changing a parameter never needs a code cha
     p = CALIBRATED.with_values({"Kb": 0.027, "Ka": 0.027})
 
 ``TABLE2`` is the paper's Table 2 as printed (it cannot reproduce the paper's own numbers, see
-``../shared/paper/TARGETS.md``); ``CALIBRATED`` is read from the package file ``calibrated.json``,
+``docs/paper-targets.md``); ``CALIBRATED`` is read from the package file ``calibrated.json``,
 which the identification tools rewrite (:meth:`StageParams.to_json`).
 
 Friction numbers are forces at the carriage [N] (the paper plots the equivalent torque); the load

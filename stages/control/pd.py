@@ -7,7 +7,7 @@ computes ``u_k = K e_k + Kd (e_k - e_{k-1}) / dt`` clipped to ``+-v_max``. With
 
 The gain ``K`` is in V/m. The paper's ``K = 0.1`` reads as 0.1 V per micrometre, i.e. ``1e5 V/m``
 (100 V/mm): a 1 mm step then saturates at 24 V and leaves saturation about 0.24 mm before the
-target, as the paper describes (see ``../shared/paper/TARGETS.md``).
+target, as the paper describes (see ``docs/paper-targets.md``).
 
 The state is explicit (:class:`PDState`), so the controller itself is an immutable value::
 
