@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: venv test typecheck demo bench examples reproduce calibrate clean docs docs-clean
+.PHONY: venv test typecheck demo bench examples reproduce calibrate clean docs docs-clean test-base dist check-dist
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -46,8 +46,34 @@ docs: $(DOCS_STAMP)
 	MPLBACKEND=Agg $(PY) -m sphinx -W --keep-going -q -b html docs docs/_build/html
 	@echo "docs: docs/_build/html/index.html"
 
+# the suite with only the base dependencies (+ pytest): tests of optional extras must skip
+BASE_VENV ?= .venv-base
+BASE_PY    = $(BASE_VENV)/bin/python
+$(BASE_VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(BASE_VENV)
+	$(BASE_PY) -m pip install -q --upgrade pip
+	$(BASE_PY) -m pip install -q -e . pytest
+	touch $(BASE_VENV)/.installed
+
+test-base: $(BASE_VENV)/.installed
+	MPLBACKEND=Agg $(BASE_PY) -m pytest -q -p no:cacheprovider
+
+# an sdist and a wheel in dist/; check-dist installs the wheel in a clean venv (no source tree
+# on the path) and runs the quick start, the CLI and a calibrated-set load from the wheel
+dist: $(STAMP)
+	rm -rf dist
+	$(PY) -m pip install -q build
+	$(PY) -m build -q --outdir dist . > /dev/null
+
+check-dist: dist
+	rm -rf build/wheel-venv
+	$(PYTHON) -m venv build/wheel-venv
+	build/wheel-venv/bin/python -m pip install -q dist/*.whl
+	cd build && MPLBACKEND=Agg wheel-venv/bin/python ../.ci/wheel_smoke.py
+	build/wheel-venv/bin/stage-twin --version
+
 docs-clean:
 	rm -rf docs/_build docs/auto_examples docs/generated docs/sg_execution_times.rst
 
 clean: docs-clean
-	rm -rf $(VENV) build *.egg-info out
+	rm -rf $(VENV) $(BASE_VENV) build dist *.egg-info out

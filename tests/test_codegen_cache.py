@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import subprocess
 import sys
 import textwrap
@@ -39,6 +40,9 @@ def test_second_build_loads_from_the_cache(tmp_path: Path) -> None:
     assert out.stdout.strip() == "False"
 
 
+@pytest.mark.skipif(importlib.util.find_spec("cffi") is None,
+                    reason="cffi is not installed (extra 'codegen'); this test is about a missing "
+                           "C compiler with cffi present")
 def test_without_a_compiler_numpy_is_used_with_a_warning(monkeypatch, tmp_path) -> None:  # type: ignore[no-untyped-def]
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     s = rlc_model()

@@ -27,8 +27,10 @@ from typing import Any, Protocol, Sequence
 import numpy as np
 import pytest
 import sympy
-from hypothesis import HealthCheck, event, given, settings
-from hypothesis import strategies as st
+
+pytest.importorskip("hypothesis", reason="property tests need hypothesis (the 'test' extra)")
+from hypothesis import HealthCheck, event, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
 
 from bondgraph import (GY, TF, AlgebraicLoopError, BondGraph, C, CausalityError, I, Input, OneJunction, R, Se, Sf,
                        StorageState, ZeroJunction, simulate)

@@ -8,6 +8,10 @@ import re
 import subprocess
 import sys
 
+import pytest
+
+from bondgraph.codegen.cffi_build import compiler_available
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
@@ -31,6 +35,8 @@ def test_quick_start_is_exactly_two_commands() -> None:
     assert [ln.strip() for ln in block.strip().splitlines()] == ["make demo", "make test"]
 
 
+@pytest.mark.skipif(not compiler_available(),
+                    reason="the compiled tick needs cffi (extra 'codegen') and a C compiler")
 def test_readme_beyond_simulation_block_runs(tmp_path: pathlib.Path) -> None:
     text = (ROOT / "README.md").read_text()
     block = text.split("## Beyond simulation", 1)[1]

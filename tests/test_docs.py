@@ -1,0 +1,74 @@
+"""The documentation's promises that can be checked without building it (issue 12): every
+``python`` code block of the guide pages runs, every relative link points at a file of the
+repository, no page points outside it, and every page says what the project is and links the
+quick start. ``make docs`` builds the site itself, with the gallery, warnings as errors."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+DOCS = ROOT / "docs"
+GUIDES = ["quickstart.md", "units.md", "concepts.md"]
+LINK = re.compile(r"\[[^\]]*\]\(([^)#\s]+)(?:#[^)]*)?\)")
+GENERATED = {"auto_examples/index.rst": "gallery/README.rst"}  # made by sphinx-gallery
+
+
+def _pages() -> list[Path]:
+    return sorted(p for p in DOCS.glob("*.md") if p.name != "API_SUMMARY_FOR_DEVELOPERS.md")
+
+
+@pytest.mark.parametrize("name", GUIDES)
+def test_python_blocks_of_the_guides_run(name: str, tmp_path: Path) -> None:
+    text = (DOCS / name).read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert blocks, f"{name} has no python block"
+    proc = subprocess.run([sys.executable, "-c", "\n".join(blocks)], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "MPLBACKEND": "Agg"})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+def test_quickstart_prints_the_analytic_rc_value(tmp_path: Path) -> None:
+    """v_C(0.5 s) = 10 V (1 - exp(-0.5 s / (1 kOhm * 100 uF))) = 9.933 V."""
+    text = (DOCS / "quickstart.md").read_text()
+    code = re.findall(r"```python\n(.*?)```", text, re.S)[0]
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
+    import math
+    assert float(out.stdout.split()[-1]) == pytest.approx(10 * (1 - math.exp(-5)), abs=2e-3)
+
+
+@pytest.mark.parametrize("page", _pages() + [ROOT / "README.md"], ids=lambda p: p.name)
+def test_relative_links_resolve_inside_the_repository(page: Path) -> None:
+    for target in LINK.findall(page.read_text()):
+        if re.match(r"^[a-z]+:", target):
+            continue  # an external address
+        target = GENERATED.get(target, target)
+        path = (page.parent / target).resolve()
+        assert path.is_relative_to(ROOT), f"{page.name}: {target} points outside the repository"
+        assert path.exists(), f"{page.name}: broken link {target}"
+
+
+# the landing pages of this site (pages other parts of the project add, such as anomaly.md and
+# runtime.md, are added here when they carry the paragraph too)
+LANDING = ["index.md", "quickstart.md", "concepts.md", "units.md", "stage.md", "performance.md",
+           "paper-targets.md", "api.rst", "gallery/README.rst"]
+
+
+@pytest.mark.parametrize("name", LANDING)
+def test_pages_point_nowhere_outside_and_say_what_the_project_is(name: str) -> None:
+    page = DOCS / name
+    text = page.read_text()
+    assert "shared/paper" not in text and "../shared" not in text, page.name
+    if page.name in ("quickstart.md",):
+        return
+    head = text[:1500]
+    assert "bond-graph" in head and "linear stage" in head, f"{page.name}: no project paragraph"
+    assert "quickstart" in head, f"{page.name}: no link to the quick start"
