@@ -72,3 +72,23 @@ def test_pages_point_nowhere_outside_and_say_what_the_project_is(name: str) -> N
     head = text[:1500]
     assert "bond-graph" in head and "linear stage" in head, f"{page.name}: no project paragraph"
     assert "quickstart" in head, f"{page.name}: no link to the quick start"
+
+
+def test_readme_units_block_runs_and_converts(tmp_path: Path) -> None:
+    """400 mOhm = 0.4 Ohm, 0.5 mH = 5e-4 H, 46 g*cm^2 = 4.6e-6 kg*m^2 once built."""
+    text = (ROOT / "README.md").read_text().split("## Units", 1)[1]
+    code = re.search(r"```python\n(.*?)```", text, re.S)
+    assert code is not None
+    code_ = code.group(1) + (
+        "\nfrom bondgraph.components import Model, VoltageSource, Ground"
+        "\nfrom bondgraph.components import rotational as rot"
+        "\nm = Model('m'); s = m.add(VoltageSource('s', v=1.0)); g = m.add(Ground('g'))"
+        "\nd = m.add(rot.Damper('d', d=1e-5)); f = m.add(rot.Fixed('f')); m.add(motor)"
+        "\nm.connect(s.p, motor.p); m.connect(s.n, motor.n, g.p)"
+        "\nm.connect(motor.shaft, d.flange_b); m.connect(d.flange_a, f.flange)"
+        "\nsy = m.compile()"
+        "\nprint(*(sy.parameter(n).value for n in ('motor.R.R', 'motor.L.L', 'motor.rotor.J')))")
+    out = subprocess.run([sys.executable, "-c", code_], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert [float(x) for x in out.stdout.split()] == pytest.approx([0.4, 5e-4, 4.6e-6])
