@@ -5,6 +5,7 @@ quick start. ``make docs`` builds the site itself, with the gallery, warnings as
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import subprocess
@@ -33,16 +34,10 @@ def test_python_blocks_of_the_guides_run(name: str, tmp_path: Path) -> None:
                           capture_output=True, text=True, timeout=300,
                           env={**os.environ, "MPLBACKEND": "Agg"})
     assert proc.returncode == 0, proc.stderr[-2000:]
-
-
-def test_quickstart_prints_the_analytic_rc_value(tmp_path: Path) -> None:
-    """v_C(0.5 s) = 10 V (1 - exp(-0.5 s / (1 kOhm * 100 uF))) = 9.933 V."""
-    text = (DOCS / "quickstart.md").read_text()
-    code = re.findall(r"```python\n(.*?)```", text, re.S)[0]
-    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
-                         text=True, timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
-    import math
-    assert float(out.stdout.split()[-1]) == pytest.approx(10 * (1 - math.exp(-5)), abs=2e-3)
+    if name == "quickstart.md":
+        # v_C(0.5 s) = 10 V (1 - exp(-0.5 s / (1 kOhm * 100 uF))) = 9.933 V
+        assert float(proc.stdout.split()[-1]) == pytest.approx(10 * (1 - math.exp(-5)),
+                                                               abs=2e-3)
 
 
 @pytest.mark.parametrize("page", _pages() + [ROOT / "README.md"], ids=lambda p: p.name)
