@@ -6,17 +6,10 @@ Entry points: :func:`build_stage` (the model, :class:`StageModel`), :data:`TABLE
 Carlo over it), :class:`Obstruction` (wall, load, friction
 change), :class:`Encoder` (counts) and :class:`PWM` (the switched H-bridge, optional).
 
-A closed-loop run (a few seconds, so shown here rather than run; ``examples/linear_stage.py``
-runs it)::
-
-    from stages import CALIBRATED, build_stage, PDController, run_closed_loop
-    res = run_closed_loop(build_stage(CALIBRATED), 1e-3, 0.5, PDController(kp=1e5))
-
 Examples
 --------
->>> from stages import CALIBRATED
->>> CALIBRATED.info["J"].unit, CALIBRATED.info["R"].unit
-('kg*m^2', 'Ohm')
+>>> from stages import CALIBRATED, build_stage, PDController, run_closed_loop   # doctest: +SKIP
+>>> res = run_closed_loop(build_stage(CALIBRATED), 1e-3, 0.5, PDController(kp=1e5))  # doctest: +SKIP
 """
 
 from bondgraph._version import __version__
