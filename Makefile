@@ -56,7 +56,7 @@ $(BASE_VENV)/.installed: pyproject.toml
 	touch $(BASE_VENV)/.installed
 
 test-base: $(BASE_VENV)/.installed
-	MPLBACKEND=Agg $(BASE_PY) -m pytest -q -p no:cacheprovider
+	MPLBACKEND=Agg $(BASE_PY) -m pytest -p no:cacheprovider
 
 # an sdist and a wheel in dist/; check-dist installs the wheel in a clean venv (no source tree
 # on the path) and runs the quick start, the CLI and a calibrated-set load from the wheel
