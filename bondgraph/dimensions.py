@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, Any, Mapping
 
 import sympy
 
-from .errors import DimensionError
+from .errors import DimensionError, UnitError
 from .units import dimensionality, format_dimension
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -201,13 +201,17 @@ def symbol_dimensions(system: "ODESystem") -> dict[sympy.Symbol, Dim | None]:
     An input without a unit of its own takes the unit of the source element whose value it is.
     """
     dims: dict[sympy.Symbol, Dim | None] = {}
-    for s in system.states:
-        dims[s.symbol] = dimensionality(s.unit)
-    for p in system.parameters:
-        dims[p.symbol] = dimensionality(p.unit)
     source_units = _source_units(system)
-    for u in system.inputs:
-        dims[u.symbol] = dimensionality(u.unit or source_units.get(u.symbol, ""))
+    named = [("state", s.name, s.symbol, s.unit) for s in system.states]
+    named += [("parameter", p.name, p.symbol, p.unit) for p in system.parameters]
+    named += [("input", u.name, u.symbol, u.unit or source_units.get(u.symbol, ""))
+              for u in system.inputs]
+    for kind, name, symbol, unit in named:
+        try:
+            dims[symbol] = dimensionality(unit)
+        except UnitError as exc:
+            raise UnitError(f"system {system.name!r}: the {kind} {name!r} has the unit "
+                            f"{unit!r}, which is not a unit ({exc}); fix its declaration") from None
     return dims
 
 

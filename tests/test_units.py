@@ -152,3 +152,14 @@ def test_undeclared_units_are_not_checked() -> None:
     bg.connect(j, I("mass", i=1.0))
     bg.connect(j, R("fr", effort_law=lambda v: sympy.tanh(v / 1e-3)))
     assert bg.compile().n_states == 1
+
+
+def test_an_unknown_declared_unit_names_the_variable() -> None:
+    bg = BondGraph("typo")
+    j = bg.add(OneJunction("j"))
+    bg.connect(Se("push", Input("F", "Newtonz")), j)
+    bg.connect(j, I("mass", i=Parameter("mass.m", 1.0, "kg"), state=StorageState.COENERGY,
+                    state_unit="m/s"))
+    with pytest.raises(UnitError, match=r"system 'typo': the input 'F' has the unit 'Newtonz', "
+                       r"which is not a unit"):
+        bg.compile()
