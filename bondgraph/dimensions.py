@@ -10,9 +10,12 @@ Run on the equations of an :class:`~bondgraph.odesystem.ODESystem` (``BondGraph.
 
 Each symbol's dimension comes from its declared unit (:mod:`bondgraph.units`); a symbol whose
 unit is undeclared (``""``) is *unknown* and the terms it touches are not checked, so bond graphs
-written without units compile as before. A number is dimensionless in a product and takes the
-dimension of the other terms in a sum (``x - 1`` with ``x`` dimensionless, ``v + 0``). An input
-with no unit of its own takes the unit of the source element it drives.
+written without units compile as before. An exact number (``2``, ``1/2``, ``pi``) is
+dimensionless in a product; a float (``1e-3``, a table's coefficient) is a measured constant that
+carries whatever unit its place needs, as numeric literals do in Modelica's unit checking, so
+``tanh(v / 1e-3)`` passes while ``tanh(v)`` with ``v`` in [m/s] does not. Numbers take the
+dimension of the other terms in a sum. An input with no unit of its own takes the unit of the
+source element it drives.
 
 The cost is one memoised walk over the expression graph: see ``benchmarks/bench_units.py``.
 
@@ -49,14 +52,20 @@ _ZERO: Dim = (0.0,) * 7
 _PER_SECOND: Dim = (0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0)
 
 
-class _Wild:
-    """The dimension of a plain number: whatever its neighbours in a sum need."""
+class _Marker:
+    def __init__(self, name: str) -> None:
+        self.name = name
 
     def __repr__(self) -> str:  # pragma: no cover - debugging aid
-        return "WILD"
+        return self.name
 
 
-_WILD = _Wild()
+#: an exact number (2, 1/2, pi): dimensionless in a product, whatever a sum needs
+_NUM = _Marker("NUM")
+#: a measured constant (a float such as 1e-3 or a table's coefficient) and anything it scales:
+#: it carries whatever unit its place needs, as numeric literals do in Modelica's unit checking
+_WILD = _Marker("WILD")
+_MAX_TERM = 160
 _DIMENSIONLESS_ARGS = (sympy.exp, sympy.log, sympy.sin, sympy.cos, sympy.tan, sympy.tanh,
                        sympy.sinh, sympy.cosh, sympy.asin, sympy.acos, sympy.atan, sympy.asinh,
                        sympy.acosh, sympy.atanh, sympy.erf, sympy.cot, sympy.sec, sympy.csc)
@@ -85,7 +94,17 @@ def _close(a: Dim, b: Dim) -> bool:
 
 
 def _fmt(d: Any) -> str:
-    return "a plain number" if d is _WILD else f"[{format_dimension(d)}]"
+    return "a plain number" if d is _WILD or d is _NUM else f"[{format_dimension(d)}]"
+
+
+def _short(e: Any) -> str:
+    text = str(e)
+    return text if len(text) <= _MAX_TERM else text[:_MAX_TERM - 5] + " ..."
+
+
+def _free(d: Any) -> bool:
+    """A dimension that adapts to its neighbours in a sum (or is unknown)."""
+    return d is None or d is _WILD or d is _NUM
 
 
 class _Walker:
@@ -114,56 +133,67 @@ class _Walker:
     def _same(self, e: sympy.Basic, args: tuple[sympy.Basic, ...], what: str) -> Any:
         """All of ``args`` have one dimension (numbers adapt; unknown terms are skipped)."""
         known: tuple[sympy.Basic, Dim] | None = None
-        unknown = False
+        unknown = wild = False
         for t in args:
             d = self(t)
             if d is None:
                 unknown = True
-            elif d is not _WILD:
+            elif d is _WILD:
+                wild = True
+            elif d is not _NUM:
                 if known is None:
                     known = (t, d)
                 elif not _close(known[1], d):
-                    raise _Mismatch(f"{what} `{known[0]}` {_fmt(known[1])} and `{t}` "
-                                    f"{_fmt(d)}", e)
+                    raise _Mismatch(f"{what} `{_short(known[0])}` {_fmt(known[1])} and "
+                                    f"`{_short(t)}` {_fmt(d)}", e)
         if known is not None:
             return known[1]
-        return None if unknown else _WILD
+        return None if unknown else (_WILD if wild else _NUM)
 
     def _dimensionless_args(self, e: sympy.Basic) -> Any:
         for a in e.args:
             d = self(a)
-            if d is not None and d is not _WILD and not _close(d, _ZERO):
+            if not _free(d) and not _close(d, _ZERO):
                 raise _Mismatch(f"the argument of {type(e).__name__} must be dimensionless, "
-                                f"but `{a}` is {_fmt(d)}", e)
+                                f"but `{_short(a)}` is {_fmt(d)}", e)
         return _ZERO
 
     def _dim(self, e: sympy.Basic) -> Any:
         if e.is_Symbol:
             return self.dims.get(e)  # type: ignore[call-overload]
-        if e.is_Number or e.is_NumberSymbol or isinstance(e, sympy.logic.boolalg.BooleanAtom):
+        if isinstance(e, sympy.Float):
             return _WILD
+        if e.is_Number or e.is_NumberSymbol or isinstance(e, sympy.logic.boolalg.BooleanAtom):
+            return _NUM
         if e.is_Add:
             return self._same(e, e.args, "the sum adds")
         if e.is_Mul:
             out: Dim | None = None
-            for a in e.args:
+            unknown = wild = False
+            for a in e.args:  # every factor is walked: each must be consistent inside
                 d = self(a)
                 if d is None:
-                    return None
-                if d is not _WILD:
+                    unknown = True
+                elif d is _WILD:
+                    wild = True
+                elif d is not _NUM:
                     out = d if out is None else _add(out, d)
-            return _WILD if out is None else out
+            if unknown:
+                return None
+            if wild:
+                return _WILD
+            return _NUM if out is None else out
         if e.is_Pow:
             base, ex = e.args
             db = self(base)
             if ex.is_Number:
-                if db is None or db is _WILD:
+                if _free(db):
                     return db
                 return _scale(db, float(ex))
             self._dimensionless_args(sympy.exp(ex, evaluate=False))
-            if db is not None and db is not _WILD and not _close(db, _ZERO):
-                raise _Mismatch(f"`{base}` {_fmt(db)} is raised to the non-constant power "
-                                f"`{ex}`; only a dimensionless base can be", e)
+            if not _free(db) and not _close(db, _ZERO):
+                raise _Mismatch(f"`{_short(base)}` {_fmt(db)} is raised to the non-constant "
+                                f"power `{_short(ex)}`; only a dimensionless base can be", e)
             return _ZERO
         if isinstance(e, _DIMENSIONLESS_ARGS):
             return self._dimensionless_args(e)
@@ -240,8 +270,8 @@ def _owners(system: "ODESystem", expr: sympy.Basic) -> list[str]:
 def _fail(system: "ODESystem", where: str, owner: str, exc: _Mismatch) -> DimensionError:
     term = exc.context if exc.context is not None else exc.expr
     elements = _owners(system, term)
-    involved = (f"; in the term `{term}` of element(s) {', '.join(elements)}" if elements
-                else "")
+    involved = (f"; in the term `{_short(term)}` of element(s) {', '.join(elements)}"
+                if elements else "")
     return DimensionError(
         f"system {system.name!r}: {where} ({owner}) is dimensionally inconsistent: "
         f"{exc.message}{involved}. Check the units of the parameters and the law of that "
@@ -271,11 +301,11 @@ def check_dimensions(system: "ODESystem") -> None:
         except _Mismatch as exc:
             raise _fail(system, where, owner, exc) from None
         want = walk.dims.get(s.symbol)
-        if want is not None and d is not None and d is not _WILD:
+        if want is not None and not _free(d):
             want = _add(want, _PER_SECOND)
             if not _close(d, want):
                 raise _fail(system, where, owner, _Mismatch(
-                    f"its right-hand side `{f}` is {_fmt(d)} but d/dt of a state in "
+                    f"its right-hand side `{_short(f)}` is {_fmt(d)} but d/dt of a state in "
                     f"[{s.unit}] must be [{format_dimension(want)}]", f))
     for o in system.outputs:
         where = f"the output {o.name}"
@@ -284,9 +314,9 @@ def check_dimensions(system: "ODESystem") -> None:
         except _Mismatch as exc:
             raise _fail(system, where, "an output", exc) from None
         want = dimensionality(o.unit)
-        if want is not None and d is not None and d is not _WILD and not _close(d, want):
+        if want is not None and not _free(d) and not _close(d, want):
             raise _fail(system, where, "an output", _Mismatch(
-                f"it is `{o.expr}` {_fmt(d)} but declared in [{o.unit}]", o.expr))
+                f"it is `{_short(o.expr)}` {_fmt(d)} but declared in [{o.unit}]", o.expr))
 
 
 def equation_dimensions(system: "ODESystem") -> dict[str, str]:
@@ -298,8 +328,8 @@ def equation_dimensions(system: "ODESystem") -> dict[str, str]:
     out: dict[str, str] = {}
     for s, f in zip(system.states, system.rhs):
         d = walk(f)
-        out[s.name] = "1" if d is _WILD else format_dimension(d)
+        out[s.name] = "any (a plain number)" if d is _WILD or d is _NUM else format_dimension(d)
     for o in system.outputs:
         d = walk(o.expr)
-        out[o.name] = "1" if d is _WILD else format_dimension(d)
+        out[o.name] = "any (a plain number)" if d is _WILD or d is _NUM else format_dimension(d)
     return out

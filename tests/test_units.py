@@ -99,13 +99,21 @@ def test_consistent_user_law_compiles() -> None:
     assert equation_dimensions(sys_)["mass.f"] == "m*s^-2"
 
 
-def test_law_with_a_unit_carrying_literal_is_an_error() -> None:
-    """tanh(v / 1e-3): the 1e-3 is a velocity written as a plain number."""
-    bg = _slider(lambda v, Fc: Fc * sympy.tanh(v / 1e-3), {"Fc": Parameter("fr.Fc", 2.0, "N")})
+def test_a_velocity_inside_tanh_is_an_error() -> None:
+    """tanh(v) with v in [m/s]: the argument of a transcendental function must be a pure number."""
+    bg = _slider(lambda v, Fc: Fc * sympy.tanh(v), {"Fc": Parameter("fr.Fc", 2.0, "N")})
     with pytest.raises(DimensionError, match=r"d/dt mass.f.*argument of tanh must be "
                        r"dimensionless.*m\*s\^-1.*element\(s\) fr"):
         bg.compile()
     assert bg.compile(check_units=False).n_states == 1  # the escape hatch
+
+
+def test_a_float_literal_carries_the_unit_its_place_needs() -> None:
+    """tanh(v / 1e-3) and a table's polynomial coefficients: measured constants, as numeric
+    literals are in Modelica's unit checking; the check of the state derivative still holds."""
+    sys_ = _slider(lambda v, Fc: Fc * sympy.tanh(v / 1e-3) + 0.5 * v + 3.0 * v**3,
+                   {"Fc": Parameter("fr.Fc", 2.0, "N")}).compile()
+    assert equation_dimensions(sys_)["mass.f"] == "m*s^-2"
 
 
 def test_law_adding_unlike_terms_is_an_error() -> None:

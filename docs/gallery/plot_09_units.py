@@ -23,9 +23,10 @@ except UnitError as exc:
     print("UnitError:", exc)
 
 # %%
-# A pushed mass with a friction law ``Fc tanh(v / v_reg)``. With the regularisation velocity a
-# Parameter in [m/s] the law is consistent; written as the bare number ``1e-3`` it is not: the
-# argument of ``tanh`` would be a velocity.
+# A pushed mass with a friction law ``Fc tanh(v / v_reg)``: with the regularisation velocity a
+# Parameter in [m/s] the law is consistent. Forgetting the width, ``Fc tanh(v)``, puts a
+# velocity inside ``tanh``: refused, naming the element. (A float literal such as ``1e-3`` is a
+# measured constant that takes whatever unit its place needs, as in Modelica's unit checking.)
 
 
 def slider(law, params):
@@ -44,7 +45,7 @@ system = good.compile()
 print(system)
 print("dimension of each equation:", equation_dimensions(system))
 
-bad = slider(lambda v, Fc: Fc * sympy.tanh(v / 1e-3), {"Fc": Parameter("fr.Fc", 5.0, "N")})
+bad = slider(lambda v, Fc: Fc * sympy.tanh(v), {"Fc": Parameter("fr.Fc", 5.0, "N")})
 try:
     bad.compile()
 except DimensionError as exc:
