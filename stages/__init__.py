@@ -16,6 +16,8 @@ Examples
 True
 """
 
+from bondgraph._version import __version__
+
 from .control import (PAPER_K, Controller, FeedforwardPD, Homing, Measurement, ModeSwitch,
                       OpenLoop, PDController, PDState, PIDController)
 from .encoder import Encoder
@@ -35,4 +37,4 @@ __all__ = ["StageError", "StageModelError", "StageParameterError", "StageSignalE
            "FrictionChange", "Obstruction", "Wall", "PAPER_K", "Controller", "Measurement",
            "PDController", "PDState", "PIDController", "FeedforwardPD", "OpenLoop", "Homing",
            "ModeSwitch", "ClosedLoopResult", "StepMetrics", "step_metrics", "make_plant_stepper", "run_closed_loop", "PWM",
-           "PWMMode", "PWMRun", "run_pwm", "ClosedLoopStudy", "closed_loop_study"]
+           "PWMMode", "PWMRun", "run_pwm", "ClosedLoopStudy", "closed_loop_study", "__version__"]

@@ -282,11 +282,8 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-    try:
-        return version("bondgraph-twin")
-    except PackageNotFoundError:  # pragma: no cover - running from a source tree
-        return "unknown"
+    from . import __version__
+    return __version__
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -16,8 +16,10 @@ column (:data:`COLUMNS`: time [s], voltage [V], counts [-], current [A]). Other 
 mapped with ``columns={"time": "t", "voltage": "u", "counts": "enc"}`` (or the CLI's
 ``--columns time=t,voltage=u,counts=enc``, :func:`parse_columns`); with a mapping, columns it
 does not name are ignored. Reading checks every cell and reports the first problem by line and column, with the fix:
-a missing or unknown column, a wrong unit, a non-numeric or non-finite cell, a non-integer count,
+a missing or unknown column, a unit of the wrong dimension, a non-numeric or non-finite cell, a non-integer count,
 or time that does not increase strictly.
+A column may also be logged in any unit convertible to its own (``time [ms]``, ``voltage
+[mV]``, ``current [mA]``) and is converted on reading (:mod:`stages.units`).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from typing import Iterable, Mapping
 import numpy as np
 
 from .errors import StageError
+from .units import column_scale
 
 __all__ = ["StageLog", "LogFormatError", "read_log", "write_log", "COLUMNS", "MAGIC",
            "parse_columns"]
@@ -200,7 +203,8 @@ def parse_columns(text: str) -> dict[str, str]:
 
 
 def _parse_header(cells: list[str], where: str, lineno: int,
-                  columns: Mapping[str, str] | None = None) -> list[str | None]:
+                  columns: Mapping[str, str] | None = None,
+                  scales: dict[str, float] | None = None) -> list[str | None]:
     """Role of each column (None: ignored, only with a mapping)."""
     by_name = {v.strip().lower(): k for k, v in (columns or {}).items()}
     names: list[str | None] = []
@@ -220,10 +224,13 @@ def _parse_header(cells: list[str], where: str, lineno: int,
                                  f"allowed: {', '.join(f'{c} [{u}]' for c, (u, _) in COLUMNS.items())}"
                                  "; map your names with columns= (CLI: --columns "
                                  "time=t,voltage=u,counts=enc)")
-        want = COLUMNS[role][0]
-        if unit is not None and unit != want:
-            raise LogFormatError(f"{where}:{lineno}: column {j} {name!r} is in [{unit}] but must "
-                                 f"be in [{want}]; convert the column and fix the header")
+        want = COLUMNS[role][0]  # a convertible unit is scaled into it (stages.units)
+        if unit is not None and scales is not None:
+            scales[role] = column_scale(unit, want, error=LogFormatError,
+                                        what=f"{where}:{lineno}: column {j} {name!r} in [{unit}]")
+            if role == "counts" and scales[role] != 1.0:
+                raise LogFormatError(f"{where}:{lineno}: column {j} (counts) is in [{unit}]; "
+                                     "log raw encoder counts [-]")
         if role in names:
             raise LogFormatError(f"{where}:{lineno}: column {j} {role!r} appears twice")
         names.append(role)
@@ -280,6 +287,7 @@ def read_log(path: str | os.PathLike[str], *, name: str | None = None,
     header: list[str | None] | None = None
     cols: dict[str, list[float]] = {}
     header_line = 0
+    scales: dict[str, float] = {}
     for lineno, row in enumerate(csv.reader(io.StringIO(text)), start=1):
         if not row or all(not c.strip() for c in row):
             continue
@@ -292,7 +300,7 @@ def read_log(path: str | os.PathLike[str], *, name: str | None = None,
                     meta[k.strip()] = v.strip()
             continue
         if header is None:
-            header = _parse_header(row, where, lineno, columns)
+            header = _parse_header(row, where, lineno, columns, scales)
             header_line = lineno
             cols = {c: [] for c in header if c is not None}
             continue
@@ -323,6 +331,6 @@ def read_log(path: str | os.PathLike[str], *, name: str | None = None,
                              "columns, e.g. 'time [s],voltage [V],counts [-]'")
     if len(cols["time"]) < 2:
         raise LogFormatError(f"{where}: {len(cols['time'])} data line(s); a log needs at least 2")
-    return StageLog(np.array(cols["time"]), np.array(cols["voltage"]), np.array(cols["counts"]),
-                    np.array(cols["current"]) if "current" in cols else None, meta,
+    arr = {c: np.array(v) * scales.get(c, 1.0) for c, v in cols.items()}
+    return StageLog(arr["time"], arr["voltage"], arr["counts"], arr.get("current"), meta,
                     name or path.name)
