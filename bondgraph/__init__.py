@@ -8,16 +8,16 @@ across/through ports (:mod:`bondgraph.components`), compile it to an immutable
 from .causality import Causality, StorageCausality, assign_causality
 from .elements import (C, GY, MGY, MTF, TF, De, Df, Element, ElementPort, I, Junction,
                        OneJunction, R, Se, Sf, StorageState, ZeroJunction)
-from .errors import (AlgebraicLoopError, BondGraphError, CausalityError,
-                     DerivativeCausalityError, InputError, ModelError, ParameterError,
-                     PortConnectionError, SimulationError)
+from .errors import (AlgebraicLoopError, AlgebraicSolveError, BondGraphError, CausalityError,
+                     DerivativeCausalityError, ImplicitBlockError, InputError, ModelError,
+                     ParameterError, PortConnectionError, SimulationError)
 from .graph import Bond, BondGraph, Topology
 from .linear import LinearSystem, SymbolicLinearSystem
 from .odesystem import ODESystem
 from .symbols import Input, Output, Parameter, StateVar
 
 __all__ = [
-    "AlgebraicLoopError", "Bond", "BondGraph", "BondGraphError", "C", "Causality",
+    "AlgebraicLoopError", "AlgebraicSolveError", "ImplicitBlockError", "Bond", "BondGraph", "BondGraphError", "C", "Causality",
     "CausalityError", "De", "DerivativeCausalityError", "Df", "Element", "ElementPort", "GY", "I",
     "Input", "InputError", "Junction", "LinearSystem", "MGY", "MTF", "ModelError", "ODESystem",
     "OneJunction", "Output", "Parameter", "ParameterError", "PortConnectionError", "R", "Se",

@@ -15,12 +15,15 @@ Every step is local to the elements involved: the cost grows linearly with the m
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 import networkx as nx
 import sympy
-from sympy.solvers.solveset import NonlinearError
 
+from .algebraic import (SYMBOLIC_MAX_OPS, SYMBOLIC_MAX_TEARS, SYMBOLIC_MAX_VARIABLES,
+                        SYMBOLIC_SMALL_LOOP,
+                        AlgebraicBlock, AlgebraicMode, LoopReport, check_mode, eliminate,
+                        make_block, symbolic_solve)
 from .causality import Causality, StorageCausality
 from .elements import GY, TF, C, De, Df, Element, I, Junction, R, Se, Sf, StorageState, ZeroJunction
 from .errors import AlgebraicLoopError, DerivativeCausalityError, ModelError
@@ -45,38 +48,44 @@ def _sign_in(b: Bond, el: Element) -> int:
 
 def _solve_linear_block(eqs: list[sympy.Expr], unknowns: list[sympy.Symbol], what: str,
                         err: type[Exception]) -> dict[sympy.Symbol, sympy.Expr]:
-    try:
-        A, b = sympy.linear_eq_to_matrix(eqs, unknowns)
-    except NonlinearError:
+    sol = symbolic_solve(eqs, unknowns, what, err)
+    if sol is None:
         raise err(f"{what} is nonlinear in its unknowns and has no closed-form solution; "
+                  "compile with algebraic='auto' or 'implicit' to solve it numerically (Newton), "
                   "give the resistor law in the other form (effort_law/flow_law) or break the "
-                  "loop with a small storage element") from None
-    if len(unknowns) == 1:
-        a = sympy.cancel(A[0, 0])
-        if a == 0:
-            raise err(f"{what} is singular (its coefficient vanishes identically)")
-        return {unknowns[0]: b[0] / a}
-    det = sympy.cancel(A.det(method="berkowitz"))
-    if det == 0:
-        raise err(f"{what} is singular (determinant zero)")
-    sol = A.LUsolve(b)
-    return {u: sympy.together(s) for u, s in zip(unknowns, sol)}
+                  "loop with a small storage element")
+    return sol
 
 
-def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
-    """Derive the explicit ODE ``dx/dt = f(x, u, p)``, ``y = g(x, u, p)`` of a causal bond graph.
+def derive(causality: Causality, *, name: str = "model",
+           algebraic: AlgebraicMode = "auto") -> "ODESystem":
+    """Derive the ODE ``dx/dt = f(x, u, p)``, ``y = g(x, u, p)`` of a causal bond graph.
+
+    Parameters
+    ----------
+    causality : Causality
+        The causal bond graph.
+    name : str
+        Name of the system.
+    algebraic : {"auto", "symbolic", "implicit"}
+        How algebraic loops are solved: ``"auto"`` keeps the closed form of small linear loops
+        (a few tear variables, a bounded expression) and leaves larger or nonlinear ones implicit
+        (:class:`~bondgraph.algebraic.AlgebraicBlock`, solved numerically at each evaluation);
+        ``"symbolic"`` solves every loop in closed form (exponential in the loop's size);
+        ``"implicit"`` keeps every loop implicit. ``ODESystem.loops`` reports the choice.
 
     Raises
     ------
     DerivativeCausalityError
         If dependent storage would need an input's derivative or has a nonlinear law.
     AlgebraicLoopError
-        If an algebraic loop is nonlinear or singular.
+        If an algebraic loop is singular, or nonlinear with ``algebraic="symbolic"``.
     ModelError
         If an expression uses a symbol that is neither a parameter nor an input of the model.
     """
     from .odesystem import ODESystem
 
+    mode = check_mode(algebraic)
     topo = causality.topology
     nb = len(topo.bonds)
     E = [sympy.Dummy(f"e{k}", real=True) for k in range(nb)]
@@ -233,7 +242,9 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
 
     # ------------------------------------------------------------- sort and substitute
     zs = set(z_of.values())
-    sol, tainted = _resolve(w, f"bond graph {name!r}")
+    loops = _Loops(mode, zs | set(eta_law), [], [])
+    sol, tainted = _resolve(w, f"bond graph {name!r}", loops)
+    block_syms = {z for b in loops.blocks for z in b.unknowns}
     # power-dependent efficiencies stay symbols through the reduction (compact fractions) and
     # are substituted at the end
     eta_values = _resolve_efficiencies(sol, eta_law, zs) if eta_law else {}
@@ -252,6 +263,12 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
         zeqs: dict[sympy.Symbol, sympy.Expr] = {}
         for el, z in z_of.items():
             g = deriv_input[el].xreplace(_sub(deriv_input[el], sol))
+            if g.free_symbols & block_syms:
+                raise DerivativeCausalityError(
+                    f"{type(el).__name__} {el.name!r} is dependent storage driven through an "
+                    "implicit algebraic loop, which cannot be differentiated in closed form; "
+                    "compile with algebraic='symbolic' or add compliance so that it keeps "
+                    "integral causality")
             if g.free_symbols & zs:
                 raise DerivativeCausalityError(
                     f"{type(el).__name__} {el.name!r} is dependent storage whose input depends on "
@@ -291,14 +308,18 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
         return ex.xreplace(zsol) if zsol and ex.free_symbols & zs else ex
 
     bond_values = tuple((bond_value(E[k]), bond_value(F[k])) for k in range(nb))
+    def put_eta(ex: sympy.Expr) -> sympy.Expr:
+        return ex.xreplace(eta_values) if ex.free_symbols & eta_values.keys() else ex
+
     if eta_values:
-        def put_eta(ex: sympy.Expr) -> sympy.Expr:
-            return ex.xreplace(eta_values) if ex.free_symbols & eta_values.keys() else ex
         xd = {x: put_eta(ex) for x, ex in xd.items()}
         outs = [(n, put_eta(ex), u) for n, ex, u in outs]
         bond_values = tuple((put_eta(e), put_eta(f)) for e, f in bond_values)
 
-    allowed = {s.symbol for s in states} | known
+    blocks = _finish_blocks(loops.blocks, {s.symbol for s in states},
+                            {u.symbol for u in inputs.values()},
+                            put_eta)
+    allowed = {s.symbol for s in states} | known | block_syms
     for x, ex in xd.items():
         bad = ex.free_symbols - allowed
         if bad:  # pragma: no cover - internal consistency
@@ -312,7 +333,20 @@ def derive(causality: Causality, *, name: str = "model") -> "ODESystem":
         outputs=tuple(Output(n, ex, u) for n, ex, u in outs),
         causality=causality,
         bond_values=bond_values,
+        blocks=blocks,
+        loops=tuple(loops.reports),
     )
+
+
+def _finish_blocks(raw: list["_RawBlock"], states: set[sympy.Symbol], inputs: set[sympy.Symbol],
+                   fix: Callable[[sympy.Expr], sympy.Expr]) -> tuple[AlgebraicBlock, ...]:
+    out: list[AlgebraicBlock] = []
+    earlier: set[sympy.Symbol] = set()
+    for k, b in enumerate(raw):
+        out.append(make_block(f"loop{k}", b.elements, b.unknowns, [fix(r) for r in b.residuals],
+                              states, inputs, set(earlier)))
+        earlier.update(b.unknowns)
+    return tuple(out)
 
 
 def _resolve_efficiencies(sol: dict[sympy.Symbol, sympy.Expr],
@@ -388,8 +422,27 @@ def _sub(expr: sympy.Expr, sol: dict[sympy.Symbol, sympy.Expr]) -> dict[sympy.Sy
     return {s: sol[s] for s in expr.free_symbols if s in sol}
 
 
-def _resolve(w: _Work, what: str) -> tuple[dict[sympy.Symbol, sympy.Expr], set[sympy.Symbol]]:
-    """Express every assigned variable in states, inputs, parameters and placeholders."""
+@dataclass(frozen=True)
+class _RawBlock:
+    elements: tuple[str, ...]
+    unknowns: list[sympy.Symbol]
+    residuals: list[sympy.Expr]
+
+
+@dataclass
+class _Loops:
+    """What :func:`_resolve` found: implicit blocks (still raw) and a report per loop."""
+
+    mode: AlgebraicMode
+    special: set[sympy.Symbol]  # placeholders that only a closed form can carry
+    blocks: list[_RawBlock]
+    reports: list[LoopReport]
+
+
+def _resolve(w: _Work, what: str, loops: _Loops
+             ) -> tuple[dict[sympy.Symbol, sympy.Expr], set[sympy.Symbol]]:
+    """Express every assigned variable in states, inputs, parameters, placeholders and the
+    unknowns of implicit blocks (collected in ``loops``)."""
     assign = w.assign
     G = nx.DiGraph()
     G.add_nodes_from(assign)
@@ -398,7 +451,7 @@ def _resolve(w: _Work, what: str) -> tuple[dict[sympy.Symbol, sympy.Expr], set[s
             if d in assign:
                 G.add_edge(d, v)
     sol: dict[sympy.Symbol, sympy.Expr] = {}
-    tainted: set[sympy.Symbol] = set()  # variables whose value comes through an algebraic loop
+    tainted: set[sympy.Symbol] = set()  # variables whose value comes through a closed-form loop
     cond = nx.condensation(G)
     members = cond.graph["mapping"]
     groups: dict[int, list[sympy.Symbol]] = {}
@@ -416,16 +469,80 @@ def _resolve(w: _Work, what: str) -> tuple[dict[sympy.Symbol, sympy.Expr], set[s
         elements = sorted({w.owner[v].name for v in vs if not isinstance(w.owner[v], Junction)})
         elements = elements or sorted({w.owner[v].name for v in vs})
         loop = f"the algebraic loop through {', '.join(repr(n) for n in elements)}"
-        block = _solve_loop(vs, assign, sol, G, loop)
-        sol.update({v: sympy.cancel(ex) for v, ex in block.items()})
-        tainted.update(vs)
+        block = _solve_loop(vs, w, sol, G, loop, tuple(elements), loops)
+        if block is not None:
+            sol.update({v: sympy.cancel(ex) for v, ex in block.items()})
+            tainted.update(vs)
     return sol, tainted
 
 
-def _solve_loop(vs: list[sympy.Symbol], assign: dict[sympy.Symbol, sympy.Expr],
-                sol: dict[sympy.Symbol, sympy.Expr], G: nx.DiGraph, what: str
-                ) -> dict[sympy.Symbol, sympy.Expr]:
-    """Solve one algebraic loop by tearing.
+def _solve_loop(vs: list[sympy.Symbol], w: _Work, sol: dict[sympy.Symbol, sympy.Expr],
+                G: nx.DiGraph, what: str, elements: tuple[str, ...], loops: _Loops
+                ) -> dict[sympy.Symbol, sympy.Expr] | None:
+    """Solve one algebraic loop: in closed form (returned) or as an implicit block (recorded in
+    ``loops``, its variables put into ``sol`` in terms of the block's unknowns; ``None``)."""
+    assign = w.assign
+    mode = loops.mode
+    exprs = {v: assign[v].xreplace(_sub(assign[v], sol)) for v in vs}
+    carries = any(ex.free_symbols & loops.special for ex in exprs.values())
+    if carries and mode == "implicit":
+        raise AlgebraicLoopError(
+            f"{what} carries dependent storage or a power-dependent efficiency, which only a "
+            "closed-form solution can reduce; compile with algebraic='auto' or 'symbolic'")
+    reason = ""
+    if mode == "implicit":
+        reason = "algebraic='implicit' was asked for"
+    elif mode == "auto" and not carries and len(vs) > SYMBOLIC_MAX_VARIABLES:
+        reason = (f"{len(vs)} variables, above the closed-form limit of "
+                  f"{SYMBOLIC_MAX_VARIABLES}")
+    if not reason:
+        tears, local = _tear(vs, assign, sol, G)
+        small = len(tears) <= SYMBOLIC_MAX_TEARS or (len(tears) == 2
+                                                      and len(vs) <= SYMBOLIC_SMALL_LOOP)
+        if mode == "auto" and not carries and not small:
+            reason = (f"{len(tears)} tear variables in {len(vs)} variables: the closed form "
+                      f"would grow with the loop's spanning trees (limit: {SYMBOLIC_MAX_TEARS}, "
+                      f"or 2 in at most {SYMBOLIC_SMALL_LOOP} variables)")
+        else:
+            known = {**sol, **local}
+            eqs = [t - assign[t].xreplace(_sub(assign[t], known)) for t in tears]
+            if mode == "symbolic" or carries:
+                ts = _solve_linear_block(eqs, tears, what, AlgebraicLoopError)
+            else:
+                got = symbolic_solve(eqs, tears, what, AlgebraicLoopError)
+                if got is None:
+                    reason = "nonlinear in its tear variables: solved by Newton"
+                else:
+                    ops = sum(sympy.count_ops(ex) for ex in got.values())
+                    if ops > SYMBOLIC_MAX_OPS:
+                        reason = (f"its closed form has {ops} operations, above the limit of "
+                                  f"{SYMBOLIC_MAX_OPS}")
+                    ts = got
+            if not reason:
+                out = {v: ex.xreplace(_sub(ex, ts)) for v, ex in local.items()}
+                out.update(ts)
+                loops.reports.append(LoopReport(elements, len(vs), len(tears), "symbolic", True,
+                                                f"{len(tears)} tear variable(s)"
+                                                + (", forced" if mode == "symbolic" else "")))
+                return out
+    unknowns, final, residuals = eliminate(vs, exprs)
+    ren = {z: sympy.Dummy(f"{w.owner[z].name}.{z.name[0]}{z.name[1:]}", real=True)
+           for z in unknowns}
+    for v, ex in final.items():
+        sol[v] = ex.xreplace(ren)
+    res = [r.xreplace(ren) for r in residuals]
+    loops.blocks.append(_RawBlock(elements, [ren[z] for z in unknowns], res))
+    linear = all(not (sympy.diff(r, z).free_symbols & set(ren.values()))
+                 for r in res for z in r.free_symbols & set(ren.values()))
+    loops.reports.append(LoopReport(elements, len(vs), len(unknowns), "implicit", linear,
+                                    reason))
+    return None
+
+
+def _tear(vs: list[sympy.Symbol], assign: dict[sympy.Symbol, sympy.Expr],
+          sol: dict[sympy.Symbol, sympy.Expr], G: nx.DiGraph
+          ) -> tuple[list[sympy.Symbol], dict[sympy.Symbol, sympy.Expr]]:
+    """Tear a (small) loop.
 
     A few *tear* variables are kept as unknowns (greedily, until the rest of the loop is acyclic);
     every other variable of the loop is substituted in dependency order, so only a small linear
@@ -451,12 +568,7 @@ def _solve_loop(vs: list[sympy.Symbol], assign: dict[sympy.Symbol, sympy.Expr],
             ex = assign[v]
             local[v] = ex.xreplace({s: sol[s] if s in sol else local[s]
                                     for s in ex.free_symbols if s in sol or s in local})
-    known = {**sol, **local}
-    eqs = [t - assign[t].xreplace(_sub(assign[t], known)) for t in tears]
-    ts = _solve_linear_block(eqs, tears, what, AlgebraicLoopError)
-    out = {v: ex.xreplace(_sub(ex, ts)) for v, ex in local.items()}
-    out.update(ts)
-    return out
+    return tears, local
 
 
 def _solve_z(zeqs: dict[sympy.Symbol, sympy.Expr], z_of: dict[C | I, sympy.Symbol]

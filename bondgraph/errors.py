@@ -15,9 +15,11 @@ __all__ = [
     "CausalityError",
     "DerivativeCausalityError",
     "AlgebraicLoopError",
+    "ImplicitBlockError",
     "ParameterError",
     "InputError",
     "SimulationError",
+    "AlgebraicSolveError",
 ]
 
 
@@ -56,6 +58,10 @@ class AlgebraicLoopError(ModelError):
     """An algebraic loop among resistive elements has no closed-form solution."""
 
 
+class ImplicitBlockError(AlgebraicLoopError):
+    """A code path needs explicit equations but the system keeps an implicit algebraic block."""
+
+
 class ParameterError(BondGraphError, ValueError):
     """A parameter value or override is invalid (unknown name, wrong sign, not finite)."""
 
@@ -66,3 +72,8 @@ class InputError(BondGraphError, ValueError):
 
 class SimulationError(BondGraphError, RuntimeError):
     """The numerical solver failed; the message carries the solver's status."""
+
+
+class AlgebraicSolveError(SimulationError):
+    """An implicit algebraic block could not be solved at run time (singular matrix, Newton
+    failure); the message names the loop's elements (and the time, from :func:`simulate`)."""

@@ -176,10 +176,15 @@ class BondGraph:
         from .causality import assign_causality
         return assign_causality(self.topology())
 
-    def compile(self) -> "ODESystem":
-        """Derive the reduced explicit ODE of this bond graph."""
+    def compile(self, *, algebraic: str = "auto") -> "ODESystem":
+        """Derive the reduced ODE of this bond graph.
+
+        ``algebraic`` ("auto", "symbolic" or "implicit") chooses how algebraic loops are solved,
+        see :func:`bondgraph.derive.derive`.
+        """
         from .derive import derive
-        return derive(self.causality(), name=self.name)
+        return derive(self.causality(), name=self.name,
+                      algebraic=algebraic)  # type: ignore[arg-type]
 
 
 def validate(topo: Topology) -> None:

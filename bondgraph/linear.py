@@ -8,7 +8,6 @@ from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 import sympy
 
 from .errors import BondGraphError
@@ -73,6 +72,7 @@ class LinearSystem:
 
     def transfer_function(self, output: int = 0, input: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Numerator and denominator polynomial coefficients (highest power first)."""
+        import scipy.signal  # 0.5 s to import: only here
         num, den = scipy.signal.ss2tf(self.A, self.B, self.C, self.D, input=input)
         return np.atleast_2d(num)[output], den
 
@@ -116,6 +116,11 @@ def linearize(system: "ODESystem", x0: Any = None, u0: Any = None,
     xv = system.state_vector(x0)
     uv = system.input_vector(u0)
     pv = system.parameter_vector(params)
+    if system.blocks:  # exact: implicit differentiation through the algebraic blocks
+        from .implicit import ImplicitModel
+        jac = ImplicitModel(system, pv.tolist()).jacobians(xv.tolist(), uv.tolist(), "fxfugxgu")
+        return LinearSystem(jac["fx"], jac["fu"], jac["gx"], jac["gu"], xv, uv,
+                            system.state_names, system.input_names, system.output_names)
     subs = dict(zip(system.state_symbols, xv))
     subs.update(zip(system.input_symbols, uv))
     subs.update(zip(system.parameter_symbols, pv))

@@ -77,6 +77,7 @@ def numeric_functions(system: "ODESystem") -> NumericFunctions:
     cache = system.__dict__.get("_numeric_functions")
     if cache is not None:
         return cache
+    system.require_explicit("numeric_functions (the lambdified explicit equations)")
     x = list(system.state_symbols)
     u = list(system.input_symbols)
     p = list(system.parameter_symbols)
@@ -199,6 +200,10 @@ class BoundModel:
         p = self.system.parameter_vector(self.params)
         object.__setattr__(self, "p", p)
         object.__setattr__(self, "_plist", p.tolist())
+        if self.system.blocks:  # implicit algebraic blocks: solved at each evaluation
+            from .implicit import ImplicitModel
+            object.__setattr__(self, "_implicit", ImplicitModel(self.system, self._plist))
+            return
         object.__setattr__(self, "_fns", numeric_functions(self.system))
         if self.system.n_states < _AFFINE_MIN_STATES:
             pre, rhs_q = hoisted_scalar(self.system)
@@ -219,7 +224,8 @@ class BoundModel:
         """``dx/dt`` at state ``x`` and input ``u``."""
         mat = self.__dict__.get("_matrix")
         if mat is None:
-            return np.array(self.rhs_list(x.tolist(), u.tolist()), dtype=float)
+            return np.array(self.rhs_list(np.asarray(x, dtype=float).tolist(),
+                                          np.asarray(u, dtype=float).tolist()), dtype=float)
         A, rows, rest = mat
         out = A @ x
         if rows.size:
@@ -230,22 +236,36 @@ class BoundModel:
         """``dx/dt`` on plain lists (no numpy): the cheapest call for tiny systems."""
         h = self.__dict__.get("_hoisted")
         if h is None:
+            im = self.__dict__.get("_implicit")
+            if im is not None:
+                return im.rhs_list(x, u)
             return self._fns.rhs_scalar(x, u, self._plist)
         return h[0](x, u, h[1], h[2])
 
     def outputs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Outputs ``y`` at ``(x, u)``."""
+        im = self.__dict__.get("_implicit")
+        if im is not None:
+            return np.array(im.outputs_list(np.asarray(x, dtype=float).tolist(),
+                                            np.asarray(u, dtype=float).tolist()), dtype=float)
         return np.array(self._fns.outputs_scalar(x.tolist(), u.tolist(), self._plist),
                         dtype=float)
 
     def outputs_batch(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """Outputs for many points: ``X`` is ``(n_states, N)``, ``U`` is ``(n_inputs, N)``."""
         n = X.shape[1]
+        if "_implicit" in self.__dict__:
+            return np.array([self.outputs(X[:, k], U[:, k]) for k in range(n)],
+                            dtype=float).reshape(n, -1).T.reshape(-1, n)
         vals = self._fns.outputs_vector(X, U, self.p[:, None] if self.p.size else self.p)
         return np.array([np.broadcast_to(v, (n,)) for v in vals], dtype=float).reshape(-1, n)
 
     def jacobian(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Dense ``df/dx`` at ``(x, u)`` (built from the sparse symbolic entries)."""
+        im = self.__dict__.get("_implicit")
+        if im is not None:  # total derivative through the blocks (implicit differentiation)
+            return im.jacobians(np.asarray(x, dtype=float).tolist(),
+                                np.asarray(u, dtype=float).tolist(), "fx")["fx"]
         n = self.system.n_states
         J = np.zeros((n, n))
         vals = self._fns.jac_scalar(x.tolist(), u.tolist(), self._plist)

@@ -13,6 +13,7 @@ from .errors import InputError, ModelError, ParameterError
 from .symbols import Input, Output, Parameter, StateVar, as_expr
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .algebraic import AlgebraicBlock, LoopReport
     from .causality import Causality
     from .linear import LinearSystem, SymbolicLinearSystem
 
@@ -67,6 +68,11 @@ class ODESystem:
     bond_values : tuple of (effort, flow)
         Per bond of ``causality.topology``, its effort and flow as expressions of states,
         inputs and parameters (for power-balance checks and teaching).
+    blocks : tuple of AlgebraicBlock
+        Implicit algebraic blocks ``r(x, u, p, z) = 0``: their unknowns ``z`` appear in ``rhs``,
+        ``outputs`` and ``bond_values`` and are solved numerically at every evaluation.
+    loops : tuple of LoopReport
+        How each algebraic loop of the model was solved (closed form or implicit) and why.
     """
 
     name: str
@@ -78,6 +84,8 @@ class ODESystem:
     causality: "Causality | None" = field(default=None, compare=False, repr=False)
     bond_values: tuple[tuple[sympy.Expr, sympy.Expr], ...] = field(default=(), compare=False,
                                                                   repr=False)
+    blocks: "tuple[AlgebraicBlock, ...]" = ()
+    loops: "tuple[LoopReport, ...]" = field(default=(), compare=False, repr=False)
 
     def __getstate__(self) -> dict[str, Any]:
         # lambdified functions cached by bondgraph.numeric do not pickle; they are rebuilt
@@ -132,6 +140,26 @@ class ODESystem:
     @property
     def parameter_symbols(self) -> tuple[sympy.Symbol, ...]:
         return tuple(p.symbol for p in self.parameters)
+
+    @property
+    def block_symbols(self) -> tuple[sympy.Symbol, ...]:
+        """Unknowns of all implicit algebraic blocks, in block order."""
+        return tuple(z for b in self.blocks for z in b.unknowns)
+
+    def require_explicit(self, what: str) -> None:
+        """Raise :class:`~bondgraph.errors.ImplicitBlockError` if the system has implicit blocks.
+
+        For the code paths that need explicit equations (``what`` names them in the message).
+        """
+        if self.blocks:
+            from .errors import ImplicitBlockError
+            b = self.blocks[0]
+            raise ImplicitBlockError(
+                f"{what} needs explicit equations, but system {self.name!r} keeps "
+                f"{b.describe()} implicit ({b.size} unknowns"
+                f"{f', and {len(self.blocks) - 1} more block(s)' if len(self.blocks) > 1 else ''}"
+                "); use the numeric path (simulate, Stepper, linearize, the numpy or C backend) "
+                "or compile with algebraic='symbolic' for a small loop")
 
     @property
     def n_states(self) -> int:
@@ -194,7 +222,8 @@ class ODESystem:
 
     def with_outputs(self, outputs: Mapping[str, Any]) -> "ODESystem":
         """A copy with extra outputs ``name -> expression`` of states, inputs and parameters."""
-        allowed = set(self.state_symbols) | set(self.input_symbols) | set(self.parameter_symbols)
+        allowed = (set(self.state_symbols) | set(self.input_symbols)
+                   | set(self.parameter_symbols) | set(self.block_symbols))
         new = list(self.outputs)
         for n, ex in outputs.items():
             e = as_expr(ex)
@@ -219,11 +248,17 @@ class ODESystem:
             lines.append(f"  d/dt {s.name} = {f}")
         for o in self.outputs:
             lines.append(f"  {o.name} = {o.expr}")
+        for b in self.blocks:
+            lines.extend(b.lines())
         return "\n".join(lines)
 
     # ------------------------------------------------------------------ analysis
     def jacobian_entries(self, wrt: str = "x") -> dict[tuple[int, int], sympy.Expr]:
-        """Sparse symbolic Jacobian of ``f`` w.r.t. ``x`` or ``u``: only non-zero entries."""
+        """Sparse symbolic Jacobian of ``f`` w.r.t. ``x`` or ``u``: only non-zero entries.
+
+        For a system with implicit blocks these are the partial derivatives at fixed block
+        unknowns ``z`` (the total derivative is in :func:`bondgraph.linear.linearize`).
+        """
         cols = {"x": self.state_symbols, "u": self.input_symbols}[wrt]
         index = {s: j for j, s in enumerate(cols)}
         out: dict[tuple[int, int], sympy.Expr] = {}
@@ -238,6 +273,7 @@ class ODESystem:
 
     def linearize_symbolic(self) -> "SymbolicLinearSystem":
         """Symbolic A, B, C, D (functions of the operating point and parameters)."""
+        self.require_explicit("linearize_symbolic")
         from .linear import linearize_symbolic
         return linearize_symbolic(self)
 

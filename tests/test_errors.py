@@ -99,7 +99,8 @@ def test_velocity_source_driving_a_mass() -> None:
 
 def test_nonlinear_algebraic_loop() -> None:
     """V - R1 in series with the parallel R2 (effort law only) || R3 (flow law only): the node
-    voltage solves e = phi2((V - e)/R1 - g3(e)), which has no closed form."""
+    voltage solves e = phi2((V - e)/R1 - g3(e)), which has no closed form (the default
+    algebraic='auto' solves it by Newton: tests/test_algebraic_loops.py)."""
     r2 = R("R2", effort_law=lambda f: f + f**3)
     r3 = R("R3", flow_law=lambda e: sympy.sinh(e))
     r1 = R("R1", 1.0)
@@ -112,8 +113,9 @@ def test_nonlinear_algebraic_loop() -> None:
     bg.connect(node, r2)
     bg.connect(node, r3)
     with raises(AlgebraicLoopError,
-                match=r"(?s)algebraic loop through 'R1', 'R2', 'R3'.*nonlinear.*storage element"):
-        bg.compile()
+                match=r"(?s)algebraic loop through 'R1', 'R2', 'R3'.*nonlinear.*"
+                      r"algebraic='auto' or 'implicit'.*storage element"):
+        bg.compile(algebraic="symbolic")
 
 
 # ------------------------------------------------------------------------------ connections

@@ -341,9 +341,13 @@ class Model:
             bg = _simplify(bg)
         return bg
 
-    def compile(self, *, simplify: bool = True) -> Any:
-        """Translate, assign causality and derive the reduced ODE (an ``ODESystem``)."""
-        return self.bond_graph(simplify=simplify).compile()
+    def compile(self, *, simplify: bool = True, algebraic: str = "auto") -> Any:
+        """Translate, assign causality and derive the reduced ODE (an ``ODESystem``).
+
+        ``algebraic`` ("auto", "symbolic" or "implicit") chooses how algebraic loops are solved:
+        see :func:`bondgraph.derive.derive`; ``ODESystem.loops`` reports the choice.
+        """
+        return self.bond_graph(simplify=simplify).compile(algebraic=algebraic)
 
 
 def _flatten(model: Model, prefix: str, qual: dict[int, str], leaves: list[Component],
