@@ -228,14 +228,19 @@ class ImplicitModel:
         for k, b in enumerate(self.system.blocks):
             a = fns.offsets[k]
             sl = slice(a, a + b.size)
-            if b.linear:
-                z[sl] = [0.0] * b.size
+            if not b.linear:
+                z[sl] = self._newton(k, b, x, u, z, sl)
+                continue
+            z[sl] = [0.0] * b.size
+            try:
                 r0 = np.asarray(fns.residuals[k](x, u, p, z), dtype=float)
                 fac = self._factors[k] or _Factor(b, fns.jac_rows[k], fns.jac_cols[k],
                                                   fns.jac_values[k](x, u, p, z))
-                z[sl] = (-fac.solve(r0)).tolist()
-            else:
-                z[sl] = self._newton(k, b, x, u, z, sl)
+            except (ArithmeticError, ValueError) as exc:  # a modulated resistance at zero
+                raise AlgebraicSolveError(
+                    f"{b.describe()} cannot be evaluated here ({type(exc).__name__}: {exc}): "
+                    "a resistance in it reached zero or infinity") from None
+            z[sl] = (-fac.solve(r0)).tolist()
         if self.n_z and not all(np.isfinite(z)):
             bad = next(b for b in self.system.blocks)
             raise AlgebraicSolveError(f"{bad.describe()} gave a non-finite solution")
@@ -249,7 +254,10 @@ class ImplicitModel:
 
         def res(v: np.ndarray) -> np.ndarray:
             z[sl] = v.tolist()
-            return np.asarray(fns.residuals[k](x, u, p, z), dtype=float)
+            try:
+                return np.asarray(fns.residuals[k](x, u, p, z), dtype=float)
+            except (ArithmeticError, ValueError):  # exp overflow, log of a negative ...
+                return np.full(b.size, np.inf)
 
         r = res(zk)
         nr = float(np.linalg.norm(r))

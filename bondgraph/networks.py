@@ -71,9 +71,9 @@ def resistor_grid(n: int, *, capacitors: int = 1, C: float = 1e-3) -> tuple[Bran
     The voltage source ``V`` drives the corner node ``g0_0``, the opposite corner is grounded,
     and ``capacitors`` (1 or 4) capacitors [F] connect interior nodes to ground.
     """
-    if n < 2 or capacitors not in (0, 1, 4):
-        raise ModelError(f"resistor_grid: need n >= 2 and capacitors in (0, 1, 4), got n={n}, "
-                         f"capacitors={capacitors}")
+    if n < (4 if capacitors == 4 else 2) or capacitors not in (0, 1, 4):
+        raise ModelError(f"resistor_grid: need n >= 2 (4 with four capacitors) and capacitors "
+                         f"in (0, 1, 4), got n={n}, capacitors={capacitors}")
     node = [[f"g{i}_{j}" for j in range(n)] for i in range(n)]
     node[n - 1][n - 1] = "0"
     out = [Branch("V", "src", node[0][0], "0")]
@@ -87,7 +87,7 @@ def resistor_grid(n: int, *, capacitors: int = 1, C: float = 1e-3) -> tuple[Bran
                 out.append(Branch("R", f"Rv{i}_{j}", node[i][j], node[i + 1][j], _odd(k)))
                 k += 1
     m = n // 2
-    spots = [(m, m)] if capacitors == 1 else [(m, m), (1, n - 2), (n - 2, 1), (m, 1)]
+    spots = [(m, m), (1, n - 2), (n - 2, 1), (1, 1)]
     for c, (i, j) in enumerate(spots[:capacitors]):
         out.append(Branch("C", f"C{c}", node[i][j], "0", C * (1.0 + 0.3 * c)))
     return tuple(out)

@@ -93,6 +93,7 @@ class ODESystem:
         state = dict(self.__dict__)
         state.pop("_numeric_functions", None)
         state.pop("_codegen", None)
+        state.pop("_implicit_functions", None)
         return state
 
     def __post_init__(self) -> None:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .errors import BondGraphError, InputError, SimulationError
+from .errors import AlgebraicSolveError, BondGraphError, InputError, SimulationError
 from .numeric import BoundModel
 from .signals import Signal, as_signal
 
@@ -167,7 +167,11 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
             return np.array([f if f is not None else s(t) for f, s in zip(frozen, sigs)])
 
         def fun(t: float, x: np.ndarray) -> np.ndarray:
-            return model.rhs(x, u_at(t))
+            try:
+                return model.rhs(x, u_at(t))
+            except AlgebraicSolveError as exc:  # an implicit block: name the time
+                raise AlgebraicSolveError(f"system {system.name!r}: {exc} at t = {t:.9g} s"
+                                          ) from None
 
         def jac(t: float, x: np.ndarray) -> np.ndarray:
             return model.jacobian(x, u_at(t))

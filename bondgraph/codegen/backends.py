@@ -113,6 +113,9 @@ class _Base:
     @property
     def jac_index(self) -> tuple[tuple[int, int], ...]:
         """``(row, col)`` of each value of :meth:`jacobian_values` (sorted)."""
+        if self.system.blocks:  # the total derivative through implicit blocks: dense
+            n = self.system.n_states
+            return tuple((i, j) for i in range(n) for j in range(n))
         return tuple(sorted(self.system.jacobian_entries("x")))
 
     def _batch(self, X: Any, U: Any, P: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
@@ -172,21 +175,38 @@ class NumpyBackend(_Base):
 
     kind: Backend = field(default=Backend.NUMPY, init=False)
 
+    def _implicit(self, p: np.ndarray) -> Any:
+        """The block solver at parameters ``p`` (systems with implicit blocks; cached)."""
+        key = tuple(p.tolist())
+        got = self.__dict__.get("_implicit_model")
+        if got is None or got[0] != key:
+            from ..implicit import ImplicitModel
+            got = (key, ImplicitModel(self.system, list(key)))
+            object.__setattr__(self, "_implicit_model", got)  # a cache, not state
+        return got[1]
+
     def rhs(self, x: Any, u: Any, p: Any = None) -> np.ndarray:
         """``dx/dt`` [units of x / s]."""
         x, u, p = self._xup(x, u, p)
+        if self.system.blocks:
+            return np.array(self._implicit(p).rhs_list(x.tolist(), u.tolist()), dtype=float)
         return np.array(numeric_functions(self.system).rhs_scalar(x.tolist(), u.tolist(),
                                                                   p.tolist()), dtype=float)
 
     def outputs(self, x: Any, u: Any, p: Any = None) -> np.ndarray:
         """Outputs ``y``."""
         x, u, p = self._xup(x, u, p)
+        if self.system.blocks:
+            return np.array(self._implicit(p).outputs_list(x.tolist(), u.tolist()),
+                            dtype=float).reshape(-1)
         return np.array(numeric_functions(self.system).outputs_scalar(
             x.tolist(), u.tolist(), p.tolist()), dtype=float).reshape(-1)
 
     def jacobian_values(self, x: Any, u: Any, p: Any = None) -> np.ndarray:
         """Sparse Jacobian entries at :attr:`jac_index`."""
         x, u, p = self._xup(x, u, p)
+        if self.system.blocks:
+            return self._implicit(p).jacobians(x.tolist(), u.tolist(), "fx")["fx"].reshape(-1)
         fns = numeric_functions(self.system)
         vals = dict(zip(fns.jac_index, fns.jac_scalar(x.tolist(), u.tolist(), p.tolist())))
         return np.array([vals[k] for k in self.jac_index], dtype=float)
@@ -214,6 +234,10 @@ class NumpyBackend(_Base):
         return got
 
     def _rhs_T(self, XT: np.ndarray, UT: np.ndarray, PT: np.ndarray, N: int) -> np.ndarray:
+        if self.system.blocks:  # one block solve per sample
+            return np.array([self.rhs(XT[:, k], UT[:, min(k, UT.shape[1] - 1)],
+                                      PT[:, min(k, PT.shape[1] - 1)]) for k in range(N)],
+                            dtype=float).reshape(N, -1).T
         vals = numeric_functions(self.system).rhs_vector(XT, UT, PT)
         out = np.empty((len(vals), N))
         for i, v in enumerate(vals):
@@ -245,7 +269,7 @@ class NumpyBackend(_Base):
         """``nsteps`` fixed steps of N samples at once; returns the new ``(N, n_states)``."""
         Xa, Ua, Pa, N = self._batch(X, U, P)
         self._prepare(Xa[0], Ua[0], dt, 1, substeps, method)
-        if method not in (Method.RK4, Method.EULER):
+        if method not in (Method.RK4, Method.EULER) or self.system.blocks:
             out = np.empty_like(Xa)
             for k in range(N):
                 r = self.simulate_fixed(Xa[k], Ua[min(k, Ua.shape[0] - 1)], dt, nsteps=nsteps,

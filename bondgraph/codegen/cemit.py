@@ -244,6 +244,9 @@ def emit_c(system: "ODESystem", *, cse: bool = True, sparse: bool | None = None)
     CodegenError
         An expression uses a symbol that is not a state, input or parameter, or a function
         without a C99 equivalent.
+    ImplicitBlockError
+        The system keeps an implicit algebraic block (not generated in C yet: the message names
+        the block; compile with ``algebraic="symbolic"`` for a small loop).
 
     Examples
     --------
@@ -251,6 +254,8 @@ def emit_c(system: "ODESystem", *, cse: bool = True, sparse: bool | None = None)
     >>> cf.rhs_body.splitlines()[0]          # doctest: +SKIP
     'const double cse_0 = ...;'
     """
+    system.require_explicit("the C code generator (C backend, compiled ticker, standalone C, "
+                            "FMU)")
     mode = system.n_states >= SPARSE_MIN_STATES if sparse is None else bool(sparse)
     cache = system.__dict__.get("_codegen")
     if cache is None:
