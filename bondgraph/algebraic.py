@@ -43,7 +43,8 @@ SYMBOLIC_MAX_VARIABLES = 200  # bond variables of a loop worth tearing (auto)
 SYMBOLIC_MAX_TEARS = 1        # tear variables of a loop solved in closed form (auto) ...
 SYMBOLIC_SMALL_LOOP = 16      # ... or 2 tear variables in a loop of at most this many variables
 SYMBOLIC_MAX_OPS = 400       # operations of the closed form, beyond which it stays implicit
-_MAX_DEPS = 6                # unknowns an equation may reference after an elimination
+_MAX_DEPS = 6                 # unknowns an equation may reference after an elimination
+_MAX_SIZE = 60                # and the size of its expression tree
 
 
 def check_mode(mode: object) -> AlgebraicMode:
@@ -162,6 +163,7 @@ def eliminate(vs: list[sympy.Symbol], exprs: dict[sympy.Symbol, sympy.Expr]
             users[d].add(v)
     order = {v: k for k, v in enumerate(vs)}
     alive = set(vs)
+    size = {v: _tree_size(e[v]) for v in vs}
 
     def cost(v: sympy.Symbol) -> int:
         return len(users[v]) * len(deps[v])
@@ -176,11 +178,13 @@ def eliminate(vs: list[sympy.Symbol], exprs: dict[sympy.Symbol, sympy.Expr]
         if v in deps[v]:
             continue
         dv = deps[v]
-        if any(len((deps[w] - {v}) | dv) > _MAX_DEPS for w in users[v]):
+        if any(len((deps[w] - {v}) | dv) > _MAX_DEPS or size[w] + size[v] > _MAX_SIZE
+               for w in users[v]):
             continue
         ev = e[v]
         for w in users[v]:
             e[w] = e[w].xreplace({v: ev})
+            size[w] += size[v]
             deps[w].discard(v)
             deps[w] |= dv
             for d in dv:
@@ -202,6 +206,44 @@ def eliminate(vs: list[sympy.Symbol], exprs: dict[sympy.Symbol, sympy.Expr]
     return unknowns, final, [z - e[z] for z in unknowns]
 
 
+def linear_coefficients(ex: sympy.Expr, zset: set[sympy.Symbol]
+                        ) -> dict[sympy.Symbol, sympy.Expr] | None:
+    """``{z: d ex / d z}`` when ``ex`` is affine in the symbols ``zset`` (read off its tree,
+    much cheaper than ``sympy.diff`` on the nested sums a network gives), else ``None``."""
+    def lin(e: sympy.Expr) -> dict[sympy.Symbol, list[sympy.Expr]] | None:
+        if not (e.free_symbols & zset):
+            return {}
+        if e in zset:
+            return {e: [sympy.Integer(1)]}  # type: ignore[dict-item]
+        if e.is_Add:
+            acc: dict[sympy.Symbol, list[sympy.Expr]] = {}
+            for a in e.args:
+                r = lin(a)
+                if r is None:
+                    return None
+                for z, v in r.items():
+                    acc.setdefault(z, []).extend(v)
+            return acc
+        if e.is_Mul:
+            dep = [a for a in e.args if a.free_symbols & zset]
+            if len(dep) != 1:
+                return None
+            rest = sympy.Mul(*[a for a in e.args if a is not dep[0]])
+            r = lin(dep[0])
+            if r is None:
+                return None
+            return {z: [rest * sympy.Add(*v)] for z, v in r.items()}
+        return None  # a power or a function of an unknown: nonlinear
+    got = lin(ex)
+    if got is None:
+        return None
+    return {z: sympy.Add(*v) for z, v in got.items()}
+
+
+def _tree_size(ex: sympy.Expr) -> int:
+    return sum(1 for _ in sympy.preorder_traversal(ex))
+
+
 def make_block(name: str, elements: tuple[str, ...], unknowns: list[sympy.Symbol],
                residuals: list[sympy.Expr], states: set[sympy.Symbol],
                inputs: set[sympy.Symbol], earlier: set[sympy.Symbol]) -> AlgebraicBlock:
@@ -213,8 +255,14 @@ def make_block(name: str, elements: tuple[str, ...], unknowns: list[sympy.Symbol
     parametric = True
     varying = states | inputs | earlier
     for i, r in enumerate(residuals):
-        for z in sorted(r.free_symbols & zset, key=col.__getitem__):
-            d = sympy.diff(r, z)
+        got = linear_coefficients(r, zset)
+        if got is None:
+            linear = False
+            coeffs = {z: sympy.diff(r, z) for z in r.free_symbols & zset}
+        else:
+            coeffs = got
+        for z in sorted(coeffs, key=col.__getitem__):
+            d = coeffs[z]
             if d == 0:
                 continue
             fs = d.free_symbols

@@ -14,7 +14,7 @@ Every step is local to the elements involved: the cost grows linearly with the m
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Callable
 
 import networkx as nx
@@ -319,6 +319,9 @@ def derive(causality: Causality, *, name: str = "model",
     blocks = _finish_blocks(loops.blocks, {s.symbol for s in states},
                             {u.symbol for u in inputs.values()},
                             put_eta)
+    implicit = iter(blocks)
+    reports = tuple(r if r.solution != "implicit" else replace(r, linear=next(implicit).linear)
+                    for r in loops.reports)
     allowed = {s.symbol for s in states} | known | block_syms
     for x, ex in xd.items():
         bad = ex.free_symbols - allowed
@@ -334,7 +337,7 @@ def derive(causality: Causality, *, name: str = "model",
         causality=causality,
         bond_values=bond_values,
         blocks=blocks,
-        loops=tuple(loops.reports),
+        loops=reports,
     )
 
 
@@ -532,9 +535,8 @@ def _solve_loop(vs: list[sympy.Symbol], w: _Work, sol: dict[sympy.Symbol, sympy.
         sol[v] = ex.xreplace(ren)
     res = [r.xreplace(ren) for r in residuals]
     loops.blocks.append(_RawBlock(elements, [ren[z] for z in unknowns], res))
-    linear = all(not (sympy.diff(r, z).free_symbols & set(ren.values()))
-                 for r in res for z in r.free_symbols & set(ren.values()))
-    loops.reports.append(LoopReport(elements, len(vs), len(unknowns), "implicit", linear,
+    # linear: set from the block's Jacobian when the block is finished
+    loops.reports.append(LoopReport(elements, len(vs), len(unknowns), "implicit", True,
                                     reason))
     return None
 

@@ -50,8 +50,23 @@ _MATH: list[Any] = [{"sign": lambda v: float((v > 0) - (v < 0)),
                     "math"]
 
 
-def _lambdify(args: tuple[Any, ...], exprs: list[sympy.Expr]) -> Callable[..., list[float]]:
-    return sympy.lambdify(args, exprs, modules=_MATH, cse=True, docstring_limit=0)
+def _lambdify(args: tuple[Any, ...], exprs: list[sympy.Expr], cse: bool = False
+              ) -> Callable[..., list[float]]:
+    """Lambdify on argument lists; the symbols are renamed to plain identifiers first (one
+    ``xreplace``), which spares lambdify its slow renaming of dummies and dotted names, and
+    common subexpressions are eliminated only in small sets (each block equation is local)."""
+    plain: dict[sympy.Symbol, sympy.Symbol] = {}
+    lists = []
+    for k, group in enumerate(args):
+        lst = []
+        for i, sym in enumerate(group):
+            q = sympy.Symbol(f"a{k}_{i}")
+            plain[sym] = q
+            lst.append(q)
+        lists.append(lst)
+    clean = [sympy.sympify(e).xreplace(plain) for e in exprs]
+    return sympy.lambdify(tuple(lists), clean, modules=_MATH, cse=cse and len(clean) <= 200,
+                          docstring_limit=0, dummify=False)
 
 
 @dataclass(frozen=True)
@@ -152,8 +167,8 @@ def implicit_functions(system: "ODESystem") -> ImplicitFunctions:
         cols.append(np.array([j for (_, j), _ in b.jacobian], dtype=int))
         vals.append(_lambdify(args, [e for _, e in b.jacobian]))
     fns = ImplicitFunctions(system, tuple(offsets), tuple(res), tuple(rows), tuple(cols),
-                            tuple(vals), _lambdify(args, list(system.rhs)),
-                            _lambdify(args, [o.expr for o in system.outputs]))
+                            tuple(vals), _lambdify(args, list(system.rhs), cse=True),
+                            _lambdify(args, [o.expr for o in system.outputs], cse=True))
     object.__setattr__(system, "_implicit_functions", fns)  # a cache, not state
     return fns
 

@@ -1,0 +1,155 @@
+"""Benchmarks of algebraic loops at scale and of first use (issue 8).
+
+* compile time of n x n resistor grids (``2 n (n-1)`` resistors, odd values) with one and with
+  four capacitors, n = 5, 10, 20, 30, its growth exponent against the number of elements, the
+  size of the implicit blocks and the cost of one right-hand side;
+* the Wheatstone bridge with a capacitor: compile time, against the closed-form solution of its
+  loop (``algebraic="symbolic"``, what every loop got before) in the same run;
+* first use, each in a fresh process: ``import bondgraph``, ``stages.build_stage(CALIBRATED)``,
+  the first compiled C module of the RC circuit with a cold cache;
+* a chain of 500 masses simulated with the numpy/Python backend against a hand-written numpy rhs.
+
+Usage: ``python benchmarks/bench_loops.py [--json] [--repeat N] [--quick]`` (``--quick``: grids
+up to n = 10, no closed-form baseline). Prints a table; with ``--json`` one JSON document.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _common import machine_meta, median_time, report  # noqa: E402
+
+from bondgraph.networks import from_netlist, resistor_grid, wheatstone_bridge  # noqa: E402
+from bondgraph.numeric import BoundModel  # noqa: E402
+
+
+def _fresh(code: str, env: dict[str, str] | None = None) -> float:
+    """Run ``code`` in a fresh interpreter; it prints one number (seconds)."""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, **(env or {})}, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def grid_rows(sizes: list[int], repeat: int) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    rows: list[dict[str, Any]] = []
+    fits: dict[str, Any] = {}
+    for caps in (1, 4):
+        pts = []
+        for n in sizes:
+            net = resistor_grid(n, capacitors=caps)
+            n_r = sum(b.kind == "R" for b in net)
+            t0 = time.perf_counter()
+            s = from_netlist(net, f"grid{n}").compile()
+            tc = time.perf_counter() - t0
+            m = BoundModel(s)
+            x, u = s.x0 + 0.1, np.array([1.0])
+            t_rhs = median_time(lambda: m.rhs(x, u), max(repeat * 20, 20))
+            nz = sum(b.size for b in s.blocks)
+            pts.append((n_r, tc, t_rhs, nz))
+            target = "<= 2 s" if n == 10 else "<= 20 s" if n == 30 else ""
+            ok = (tc <= 2.0) if n == 10 else (tc <= 20.0) if n == 30 else None
+            rows.append(dict(name=f"grid {n}x{n}, {caps} C ({n_r} R): compile", value=tc,
+                             unit="s", target=target, ok=ok))
+            rows.append(dict(name=f"grid {n}x{n}, {caps} C: rhs ({nz} block unknowns)",
+                             value=t_rhs * 1e6, unit="us", target="", ok=None))
+        if len(pts) >= 2:
+            lr = np.log([p[0] for p in pts])
+            fits[f"compile_exponent_{caps}C"] = float(np.polyfit(lr, np.log([p[1] for p in pts]),
+                                                                 1)[0])
+            fits[f"rhs_exponent_{caps}C"] = float(np.polyfit(lr, np.log([p[2] for p in pts]),
+                                                             1)[0])
+            fits[f"unknowns_per_resistor_{caps}C"] = pts[-1][3] / pts[-1][0]
+            rows.append(dict(name=f"grid, {caps} C: compile time ~ elements^k, k",
+                             value=fits[f"compile_exponent_{caps}C"], unit="", target="~1",
+                             ok=fits[f"compile_exponent_{caps}C"] < 1.5))
+            rows.append(dict(name=f"grid, {caps} C: rhs time ~ elements^k, k",
+                             value=fits[f"rhs_exponent_{caps}C"], unit="", target="",
+                             ok=None))
+    return rows, fits
+
+
+def bridge_rows(quick: bool) -> list[dict[str, Any]]:
+    model = from_netlist(wheatstone_bridge(), "bridge")
+    model.compile()  # warm the imports and sympy's caches once
+    t0 = time.perf_counter()
+    from_netlist(wheatstone_bridge(), "bridge").compile()
+    t_auto = time.perf_counter() - t0
+    rows = [dict(name="Wheatstone bridge + C: compile (auto: implicit)", value=t_auto, unit="s",
+                 target="<= 0.2 s", ok=t_auto <= 0.2)]
+    if not quick:
+        t0 = time.perf_counter()
+        from_netlist(wheatstone_bridge(), "bridge").compile(algebraic="symbolic")
+        t_sym = time.perf_counter() - t0
+        rows.append(dict(name="  baseline: closed form (algebraic='symbolic')", value=t_sym,
+                         unit="s", target="", ok=None))
+        rows.append(dict(name="  speed-up", value=t_sym / t_auto, unit="x", target="",
+                         ok=None))
+    return rows
+
+
+def first_use_rows() -> list[dict[str, Any]]:
+    t_import = _fresh("import time; t = time.perf_counter(); import bondgraph; "
+                      "print(time.perf_counter() - t)")
+    t_stage = _fresh("import stages.model as sm, time; t = time.perf_counter(); "
+                     "sm.build_stage(sm.CALIBRATED); print(time.perf_counter() - t)")
+    with tempfile.TemporaryDirectory() as cache:
+        t_c = _fresh("from bondgraph.library import rc_circuit; from bondgraph.codegen.cmodule "
+                     "import c_module; import time; s = rc_circuit().compile(); "
+                     "t = time.perf_counter(); c_module(s); print(time.perf_counter() - t)",
+                     env={"BONDGRAPH_CACHE": cache})
+    return [dict(name="import bondgraph (fresh process)", value=t_import, unit="s",
+                 target="<= 0.4 s", ok=t_import <= 0.4),
+            dict(name="build_stage(CALIBRATED) (fresh process)", value=t_stage, unit="s",
+                 target="<= 0.3 s", ok=t_stage <= 0.3),
+            dict(name="first C module, cold cache (RC circuit)", value=t_c, unit="s",
+                 target="<= 0.5 s", ok=t_c <= 0.5)]
+
+
+def chain_rows(repeat: int) -> list[dict[str, Any]]:
+    from bench_core import chain_model, chain_rhs_numpy
+    from scipy.integrate import solve_ivp
+
+    from bondgraph import simulate
+    n = 500
+    s = chain_model(n).compile()
+    simulate(s, (0, 0.01), inputs={"F": 1.0}, method="RK45")  # lambdify once
+    hand = chain_rhs_numpy(n)
+    t_lib = median_time(lambda: simulate(s, (0, 1), inputs={"F": 1.0}, method="RK45",
+                                         rtol=1e-6, atol=1e-9), repeat)
+    t_ref = median_time(lambda: solve_ivp(hand, (0, 1), np.zeros(2 * n), method="RK45",
+                                          rtol=1e-6, atol=1e-9), repeat)
+    return [dict(name="chain of 500 masses, 1 s RK45: bondgraph", value=t_lib, unit="s",
+                 target="", ok=None),
+            dict(name="  baseline: hand-written numpy rhs", value=t_ref, unit="s", target="",
+                 ok=None),
+            dict(name="  ratio", value=t_lib / t_ref, unit="x", target="<= 2", ok=t_lib / t_ref
+                 <= 2.0)]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true", help="print one JSON document")
+    ap.add_argument("--repeat", type=int, default=3, help="repeats per timing (median)")
+    ap.add_argument("--quick", action="store_true", help="small grids, no closed-form baseline")
+    a = ap.parse_args(argv)
+    sizes = [5, 10] if a.quick else [5, 10, 20, 30]
+    rows = bridge_rows(a.quick)
+    grid, fits = grid_rows(sizes, a.repeat)
+    rows += grid + first_use_rows() + chain_rows(a.repeat)
+    meta = {**machine_meta(a.repeat), **fits}
+    report("bondgraph: algebraic loops and first use", rows, meta, a.json)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
