@@ -110,25 +110,32 @@ class ImplicitFunctions:
     ----------
     offsets : tuple of int
         Start of each block's unknowns in ``z``.
-    residuals : tuple of callable
-        Per block, its residuals.
     jac_rows, jac_cols : tuple of ndarray
         Per block, the positions of the non-zeros of ``dr/dz``.
-    jac_values : tuple of callable
-        Per block, their values.
+    jac_values : tuple of callable or None
+        Per block, their values (None for a parameter-only matrix: see :class:`ImplicitModel`).
     rhs, outputs : callable
         ``f`` and ``g`` with the unknowns as fourth argument.
     """
 
     system: "ODESystem"
     offsets: tuple[int, ...]
-    residuals: tuple[Callable[..., list[float]], ...]
     jac_rows: tuple[np.ndarray, ...]
     jac_cols: tuple[np.ndarray, ...]
-    jac_values: tuple[Callable[..., list[float]], ...]
+    jac_values: tuple[Callable[..., list[float]] | None, ...]
     rhs: Callable[..., list[float]]
     outputs: Callable[..., list[float]]
     _partials: dict[str, _Sparse] = field(default_factory=dict, repr=False, compare=False)
+    _residuals: dict[int, Callable[..., list[float]]] = field(default_factory=dict, repr=False,
+                                                              compare=False)
+
+    def residual(self, k: int) -> Callable[..., list[float]]:
+        """The residuals of block ``k`` (lambdified on first use)."""
+        got = self._residuals.get(k)
+        if got is None:
+            got = _lambdify(_args(self.system), list(self.system.blocks[k].residuals))
+            self._residuals[k] = got  # a cache of derived functions, not state
+        return got
 
     def partial(self, of: str, wrt: str) -> _Sparse:
         """Sparse partial derivative of ``f``, ``g`` or ``r`` (all blocks) w.r.t. ``x``, ``u``
@@ -157,16 +164,17 @@ def implicit_functions(system: "ODESystem") -> ImplicitFunctions:
         return cache
     args = _args(system)
     offsets: list[int] = []
-    res, rows, cols, vals = [], [], [], []
+    rows, cols, vals = [], [], []
     k = 0
     for b in system.blocks:
         offsets.append(k)
         k += b.size
-        res.append(_lambdify(args, list(b.residuals)))
         rows.append(np.array([i for (i, _), _ in b.jacobian], dtype=int))
         cols.append(np.array([j for (_, j), _ in b.jacobian], dtype=int))
-        vals.append(_lambdify(args, [e for _, e in b.jacobian]))
-    fns = ImplicitFunctions(system, tuple(offsets), tuple(res), tuple(rows), tuple(cols),
+        # a parameter-only matrix is evaluated once per parameter set, without lambdify
+        vals.append(None if b.linear and b.parametric
+                    else _lambdify(args, [e for _, e in b.jacobian]))
+    fns = ImplicitFunctions(system, tuple(offsets), tuple(rows), tuple(cols),
                             tuple(vals), _lambdify(args, list(system.rhs), cse=True),
                             _lambdify(args, [o.expr for o in system.outputs], cse=True))
     object.__setattr__(system, "_implicit_functions", fns)  # a cache, not state
@@ -212,6 +220,42 @@ class _Factor:
         return self.lu.solve(b)
 
 
+def _affine_map(system: "ODESystem", block: "AlgebraicBlock", fac: _Factor,
+                pmap: dict[sympy.Symbol, sympy.Expr]) -> tuple[np.ndarray, np.ndarray] | None:
+    """For a block affine in ``(x, u, earlier z)`` with parameter-only coefficients, the matrix
+    ``Z = -M^-1 [K k0]`` with ``z = Z [v; 1]`` over the columns of ``v = [x, u, z, 1]`` that
+    occur (``None`` when the residuals are not of that form)."""
+    from .algebraic import linear_coefficients
+    variables = [*system.state_symbols, *system.input_symbols, *system.block_symbols]
+    index = {s: i for i, s in enumerate(variables)}
+    own = set(block.unknowns)
+    others = set(variables) - own
+    const_col = len(variables)
+    entries: dict[tuple[int, int], float] = {}
+    zero = {s: sympy.Integer(0) for s in variables}
+    for i, r in enumerate(block.residuals):
+        co = linear_coefficients(r, set(r.free_symbols & others) | (r.free_symbols & own))
+        if co is None:
+            return None
+        for s, c in co.items():
+            if s in own:
+                continue
+            if c.free_symbols - set(pmap):
+                return None
+            entries[(i, index[s])] = float(c.xreplace(pmap))
+        k0 = r.xreplace(zero)
+        if k0.free_symbols - set(pmap):
+            return None
+        entries[(i, const_col)] = float(k0.xreplace(pmap))
+    cols = sorted({j for _, j in entries})
+    where = {j: c for c, j in enumerate(cols)}
+    K = np.zeros((block.size, len(cols)))
+    for (i, j), v in entries.items():
+        K[i, where[j]] += v
+    return np.array(cols, dtype=int), -np.asarray(fac.solve(K), dtype=float).reshape(
+        block.size, len(cols))
+
+
 class ImplicitModel:
     """The block solver and evaluations of one system at one parameter set.
 
@@ -226,14 +270,17 @@ class ImplicitModel:
         self.n_z = len(system.block_symbols)
         self._guess = [0.0] * self.n_z
         self._factors: list[_Factor | None] = []
-        zeros = [0.0] * system.n_states
-        uzero = [0.0] * len(system.inputs)
+        self._affine: list[tuple[np.ndarray, np.ndarray] | None] = []
+        pmap = dict(zip(system.parameter_symbols, (sympy.Float(v) for v in p)))
         for k, b in enumerate(system.blocks):
             if b.linear and b.parametric:
-                vals = self.fns.jac_values[k](zeros, uzero, p, self._guess)
-                self._factors.append(_Factor(b, self.fns.jac_rows[k], self.fns.jac_cols[k], vals))
+                vals = [float(e.xreplace(pmap)) for _, e in b.jacobian]
+                fac = _Factor(b, self.fns.jac_rows[k], self.fns.jac_cols[k], vals)
+                self._factors.append(fac)
+                self._affine.append(_affine_map(system, b, fac, pmap))
             else:
                 self._factors.append(None)
+                self._affine.append(None)
 
     # ------------------------------------------------------------------ solving
     def solve(self, x: list[float], u: list[float]) -> list[float]:
@@ -246,11 +293,17 @@ class ImplicitModel:
             if not b.linear:
                 z[sl] = self._newton(k, b, x, u, z, sl)
                 continue
+            aff = self._affine[k]
+            if aff is not None:  # z = Z [x; u; z_earlier; 1], Z = -M^-1 K once per parameter set
+                cols, Z = aff
+                v = [*x, *u, *z, 1.0]
+                z[sl] = (Z @ np.array([v[c] for c in cols])).tolist()
+                continue
             z[sl] = [0.0] * b.size
             try:
-                r0 = np.asarray(fns.residuals[k](x, u, p, z), dtype=float)
+                r0 = np.asarray(fns.residual(k)(x, u, p, z), dtype=float)
                 fac = self._factors[k] or _Factor(b, fns.jac_rows[k], fns.jac_cols[k],
-                                                  fns.jac_values[k](x, u, p, z))
+                                                  self._jac(k, x, u, z))
             except (ArithmeticError, ValueError) as exc:  # a modulated resistance at zero
                 raise AlgebraicSolveError(
                     f"{b.describe()} cannot be evaluated here ({type(exc).__name__}: {exc}): "
@@ -262,6 +315,11 @@ class ImplicitModel:
         self._guess = z
         return z
 
+    def _jac(self, k: int, x: list[float], u: list[float], z: list[float]) -> list[float]:
+        fn = self.fns.jac_values[k]
+        assert fn is not None  # only parameter-only matrices have none, and they are factored
+        return fn(x, u, self.p, z)
+
     def _newton(self, k: int, b: "AlgebraicBlock", x: list[float], u: list[float],
                 z: list[float], sl: slice) -> list[float]:
         fns, p = self.fns, self.p
@@ -270,7 +328,7 @@ class ImplicitModel:
         def res(v: np.ndarray) -> np.ndarray:
             z[sl] = v.tolist()
             try:
-                return np.asarray(fns.residuals[k](x, u, p, z), dtype=float)
+                return np.asarray(fns.residual(k)(x, u, p, z), dtype=float)
             except (ArithmeticError, ValueError):  # exp overflow, log of a negative ...
                 return np.full(b.size, np.inf)
 
@@ -281,7 +339,7 @@ class ImplicitModel:
                 break
             z[sl] = zk.tolist()
             try:
-                fac = _Factor(b, fns.jac_rows[k], fns.jac_cols[k], fns.jac_values[k](x, u, p, z))
+                fac = _Factor(b, fns.jac_rows[k], fns.jac_cols[k], self._jac(k, x, u, z))
             except AlgebraicSolveError:
                 break
             dz = fac.solve(r)
