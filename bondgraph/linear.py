@@ -7,7 +7,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
-import scipy.linalg
 import sympy
 
 from .errors import BondGraphError
@@ -67,6 +66,7 @@ class LinearSystem:
         M = np.block([[self.A, self.B[:, [input]]], [self.C[[output], :], self.D[[output]][:, [input]]]])
         N = np.zeros_like(M)
         N[:n, :n] = np.eye(n)
+        import scipy.linalg  # imported on use: keeps `import bondgraph` light
         ev = scipy.linalg.eigvals(M, N)
         return ev[np.isfinite(ev)]
 

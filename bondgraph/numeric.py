@@ -49,9 +49,11 @@ def _lambdify(args: tuple[Any, ...], exprs: list[sympy.Expr], modules: Any) -> C
     return sympy.lambdify(args, exprs, modules=modules, cse=True, docstring_limit=0)
 
 
-@dataclass(frozen=True)
 class NumericFunctions:
     """Lambdified functions of a system, ``f(x, u, p)`` with positional argument lists.
+
+    Each function is lambdified on first use (a compiled model ready in a fraction of a second;
+    lambdify and the symbolic Jacobian are the expensive steps, and most uses need only some).
 
     Attributes
     ----------
@@ -63,38 +65,63 @@ class NumericFunctions:
         ``(x, u, p) -> list`` of the non-zero Jacobian entries at :attr:`jac_index`.
     """
 
-    system: "ODESystem"
-    rhs_scalar: Callable[..., list[float]]
-    rhs_vector: Callable[..., list[Any]]
-    outputs_scalar: Callable[..., list[float]]
-    outputs_vector: Callable[..., list[Any]]
-    jac_index: tuple[tuple[int, int], ...]
-    jac_scalar: Callable[..., list[float]]
+    def __init__(self, system: "ODESystem") -> None:
+        self.system = system
+        self._built: dict[str, Any] = {}  # a cache of derived functions, not state
+
+    def _get(self, key: str, build: Callable[[], Any]) -> Any:
+        got = self._built.get(key)
+        if got is None:
+            got = build()
+            self._built[key] = got
+        return got
+
+    def _args(self) -> tuple[list[sympy.Symbol], ...]:
+        s = self.system
+        return (list(s.state_symbols), list(s.input_symbols), list(s.parameter_symbols))
+
+    @property
+    def rhs_scalar(self) -> Callable[..., list[float]]:
+        return self._get("rhs_scalar", lambda: _lambdify(self._args(), list(self.system.rhs),
+                                                          _MATH))
+
+    @property
+    def rhs_vector(self) -> Callable[..., list[Any]]:
+        return self._get("rhs_vector", lambda: _lambdify(self._args(), list(self.system.rhs),
+                                                          _NUMPY))
+
+    @property
+    def outputs_scalar(self) -> Callable[..., list[float]]:
+        return self._get("outputs_scalar", lambda: _lambdify(
+            self._args(), [o.expr for o in self.system.outputs], _MATH))
+
+    @property
+    def outputs_vector(self) -> Callable[..., list[Any]]:
+        return self._get("outputs_vector", lambda: _lambdify(
+            self._args(), [o.expr for o in self.system.outputs], _NUMPY))
+
+    def _jac(self) -> dict[tuple[int, int], sympy.Expr]:
+        return self._get("jac", lambda: self.system.jacobian_entries("x"))
+
+    @property
+    def jac_index(self) -> tuple[tuple[int, int], ...]:
+        return tuple(self._jac())
+
+    @property
+    def jac_scalar(self) -> Callable[..., list[float]]:
+        jac = self._jac()
+        return self._get("jac_scalar", lambda: _lambdify(self._args(), [jac[k] for k in jac],
+                                                          _MATH))
 
 
 def numeric_functions(system: "ODESystem") -> NumericFunctions:
-    """Lambdify the system's right-hand side, outputs and sparse Jacobian."""
+    """The system's right-hand side, outputs and sparse Jacobian as Python functions
+    (lambdified on first use of each)."""
     cache = system.__dict__.get("_numeric_functions")
     if cache is not None:
         return cache
     system.require_explicit("numeric_functions (the lambdified explicit equations)")
-    x = list(system.state_symbols)
-    u = list(system.input_symbols)
-    p = list(system.parameter_symbols)
-    args = (x, u, p)
-    rhs = list(system.rhs)
-    outs = [o.expr for o in system.outputs]
-    jac = system.jacobian_entries("x")
-    idx = tuple(jac)
-    nf = NumericFunctions(
-        system,
-        _lambdify(args, rhs, _MATH),
-        _lambdify(args, rhs, _NUMPY),
-        _lambdify(args, outs, _MATH),
-        _lambdify(args, outs, _NUMPY),
-        idx,
-        _lambdify(args, [jac[k] for k in idx], _MATH),
-    )
+    nf = NumericFunctions(system)
     object.__setattr__(system, "_numeric_functions", nf)  # a cache, not state
     return nf
 

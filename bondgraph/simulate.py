@@ -7,7 +7,6 @@ from enum import Enum
 from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .errors import AlgebraicSolveError, BondGraphError, InputError, SimulationError
 from .numeric import BoundModel
@@ -145,6 +144,7 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
     -------
     SimulationResult
     """
+    from scipy.integrate import solve_ivp  # imported on use: keeps `import bondgraph` light
     t0, t1 = float(t_span[0]), float(t_span[-1])
     if not t1 > t0:
         raise SimulationError(f"t_span must increase, got ({t0}, {t1})")
