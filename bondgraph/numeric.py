@@ -143,6 +143,9 @@ class AffineSplit:
     coeffs: Callable[..., list[float]]
     rest_rows: tuple[int, ...]
     rest: Callable[..., list[float]]
+    rest_args: tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]] | None = None
+    """Indices of the states, inputs and parameters :attr:`rest` takes (``None``: all): the
+    remainder of a large model touches only a few of them."""
 
 
 def affine_split(system: "ODESystem") -> AffineSplit:
@@ -174,8 +177,11 @@ def affine_split(system: "ODESystem") -> AffineSplit:
             rest.append(r)
     args = (list(system.state_symbols), list(system.input_symbols),
             list(system.parameter_symbols))
+    used = set().union(*(r.free_symbols for r in rest)) if rest else set()
+    picks = tuple(tuple(i for i, q in enumerate(group) if q in used) for group in args)
+    sub = tuple([group[i] for i in pick] for group, pick in zip(args, picks))
     sp = AffineSplit(tuple(index), _lambdify(args[2:], coeffs, _MATH), tuple(rest_rows),
-                     _lambdify(args, rest, _MATH))
+                     _lambdify(sub, rest, _MATH), (picks[0], picks[1], picks[2]))
     object.__setattr__(fns, "_affine_split", sp)
     return sp
 
@@ -245,7 +251,11 @@ class BoundModel:
                                         shape=(n, n))
             if n <= _DENSE_MAX_STATES:  # a dense product has far less call overhead
                 A = A.toarray()
-            object.__setattr__(self, "_matrix", (A, np.array(sp.rest_rows, dtype=int), sp.rest))
+            assert sp.rest_args is not None
+            rx, ru, rp = (np.array(i, dtype=int) for i in sp.rest_args)
+            prest = [self._plist[i] for i in sp.rest_args[2]]
+            object.__setattr__(self, "_matrix", (A, np.array(sp.rest_rows, dtype=int), sp.rest,
+                                                 rx, ru, prest))
 
     def rhs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``dx/dt`` at state ``x`` and input ``u``."""
@@ -253,10 +263,10 @@ class BoundModel:
         if mat is None:
             return np.array(self.rhs_list(np.asarray(x, dtype=float).tolist(),
                                           np.asarray(u, dtype=float).tolist()), dtype=float)
-        A, rows, rest = mat
+        A, rows, rest, rx, ru, prest = mat
         out = A @ x
         if rows.size:
-            out[rows] += rest(x.tolist(), u.tolist(), self._plist)
+            out[rows] += rest(x[rx].tolist(), np.asarray(u, dtype=float)[ru].tolist(), prest)
         return out
 
     def rhs_list(self, x: list[float], u: list[float]) -> list[float]:
