@@ -25,18 +25,18 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass
-from typing import Literal
+from typing import Hashable, Literal, TypeVar
 
-import networkx as nx
 import sympy
 from sympy.solvers.solveset import NonlinearError
 
 from .errors import AlgebraicLoopError, ModelError
 
 __all__ = ["AlgebraicBlock", "LoopReport", "AlgebraicMode", "check_mode", "SYMBOLIC_MAX_VARIABLES",
-           "SYMBOLIC_MAX_TEARS", "SYMBOLIC_SMALL_LOOP", "SYMBOLIC_MAX_OPS", "eliminate", "make_block"]
+           "SYMBOLIC_MAX_TEARS", "SYMBOLIC_SMALL_LOOP", "SYMBOLIC_MAX_OPS", "strongly_connected", "eliminate", "make_block"]
 
 AlgebraicMode = Literal["auto", "symbolic", "implicit"]
+T = TypeVar("T", bound=Hashable)
 _MODES = ("auto", "symbolic", "implicit")
 
 SYMBOLIC_MAX_VARIABLES = 200  # bond variables of a loop worth tearing (auto)
@@ -45,6 +45,54 @@ SYMBOLIC_SMALL_LOOP = 16      # ... or 2 tear variables in a loop of at most thi
 SYMBOLIC_MAX_OPS = 400       # operations of the closed form, beyond which it stays implicit
 _MAX_DEPS = 6                 # unknowns an equation may reference after an elimination
 _MAX_SIZE = 60                # and the size of its expression tree
+
+
+def strongly_connected(users: dict[T, list[T]]) -> list[list[T]]:
+    """Strongly connected components of the graph ``v -> users[v]``, dependencies first.
+
+    Iterative Tarjan, linear in nodes and edges; within a component the nodes keep the order
+    of ``users``. (No networkx here: importing it is a tenth of a second of first use.)
+    """
+    index: dict[T, int] = {}
+    low: dict[T, int] = {}
+    on: set[T] = set()
+    stack: list[T] = []
+    out: list[list[T]] = []
+    pos = {v: k for k, v in enumerate(users)}
+    for root in users:
+        if root in index:
+            continue
+        work = [(root, iter(users[root]))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on.add(root)
+        while work:
+            v, it = work[-1]
+            for w in it:
+                if w not in index:
+                    index[w] = low[w] = len(index)
+                    stack.append(w)
+                    on.add(w)
+                    work.append((w, iter(users[w])))
+                    break
+                if w in on:
+                    low[v] = min(low[v], index[w])
+            else:
+                work.pop()
+                if work:
+                    u = work[-1][0]
+                    low[u] = min(low[u], low[v])
+                if low[v] == index[v]:
+                    comp = []
+                    while True:
+                        w = stack.pop()
+                        on.discard(w)
+                        comp.append(w)
+                        if w is v:
+                            break
+                    out.append(sorted(comp, key=pos.__getitem__))
+    out.reverse()  # Tarjan emits a component after everything it reaches (its users)
+    return out
 
 
 def check_mode(mode: object) -> AlgebraicMode:
@@ -279,6 +327,7 @@ def make_block(name: str, elements: tuple[str, ...], unknowns: list[sympy.Symbol
 
 def _check_structure(block: AlgebraicBlock) -> None:
     """Reject a block whose Jacobian is structurally singular (no perfect matching)."""
+    import networkx as nx
     n = block.size
     G = nx.Graph()
     rows = [("r", i) for i in range(n)]

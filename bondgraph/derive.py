@@ -17,13 +17,12 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Callable
 
-import networkx as nx
 import sympy
 
 from .algebraic import (SYMBOLIC_MAX_OPS, SYMBOLIC_MAX_TEARS, SYMBOLIC_MAX_VARIABLES,
                         SYMBOLIC_SMALL_LOOP,
                         AlgebraicBlock, AlgebraicMode, LoopReport, check_mode, eliminate,
-                        make_block, symbolic_solve)
+                        make_block, strongly_connected, symbolic_solve)
 from .causality import Causality, StorageCausality
 from .elements import GY, TF, C, De, Df, Element, I, Junction, R, Se, Sf, StorageState, ZeroJunction
 from .errors import AlgebraicLoopError, DerivativeCausalityError, ModelError
@@ -447,22 +446,15 @@ def _resolve(w: _Work, what: str, loops: _Loops
     """Express every assigned variable in states, inputs, parameters, placeholders and the
     unknowns of implicit blocks (collected in ``loops``)."""
     assign = w.assign
-    G = nx.DiGraph()
-    G.add_nodes_from(assign)
+    users: dict[sympy.Symbol, list[sympy.Symbol]] = {v: [] for v in assign}
     for v, ex in assign.items():
         for d in ex.free_symbols:
             if d in assign:
-                G.add_edge(d, v)
+                users[d].append(v)
     sol: dict[sympy.Symbol, sympy.Expr] = {}
     tainted: set[sympy.Symbol] = set()  # variables whose value comes through a closed-form loop
-    cond = nx.condensation(G)
-    members = cond.graph["mapping"]
-    groups: dict[int, list[sympy.Symbol]] = {}
-    for v, c in members.items():
-        groups.setdefault(c, []).append(v)
-    for c in nx.topological_sort(cond):
-        vs = groups[c]
-        if len(vs) == 1 and not G.has_edge(vs[0], vs[0]):
+    for vs in strongly_connected(users):
+        if len(vs) == 1 and vs[0] not in assign[vs[0]].free_symbols:
             v = vs[0]
             ex = assign[v]
             sol[v] = ex.xreplace(_sub(ex, sol))
@@ -472,7 +464,7 @@ def _resolve(w: _Work, what: str, loops: _Loops
         elements = sorted({w.owner[v].name for v in vs if not isinstance(w.owner[v], Junction)})
         elements = elements or sorted({w.owner[v].name for v in vs})
         loop = f"the algebraic loop through {', '.join(repr(n) for n in elements)}"
-        block = _solve_loop(vs, w, sol, G, loop, tuple(elements), loops)
+        block = _solve_loop(vs, w, sol, loop, tuple(elements), loops)
         if block is not None:
             sol.update({v: sympy.cancel(ex) for v, ex in block.items()})
             tainted.update(vs)
@@ -480,7 +472,7 @@ def _resolve(w: _Work, what: str, loops: _Loops
 
 
 def _solve_loop(vs: list[sympy.Symbol], w: _Work, sol: dict[sympy.Symbol, sympy.Expr],
-                G: nx.DiGraph, what: str, elements: tuple[str, ...], loops: _Loops
+                what: str, elements: tuple[str, ...], loops: _Loops
                 ) -> dict[sympy.Symbol, sympy.Expr] | None:
     """Solve one algebraic loop: in closed form (returned) or as an implicit block (recorded in
     ``loops``, its variables put into ``sol`` in terms of the block's unknowns; ``None``)."""
@@ -499,7 +491,10 @@ def _solve_loop(vs: list[sympy.Symbol], w: _Work, sol: dict[sympy.Symbol, sympy.
         reason = (f"{len(vs)} variables, above the closed-form limit of "
                   f"{SYMBOLIC_MAX_VARIABLES}")
     if not reason:
-        tears, local = _tear(vs, assign, sol, G)
+        # the greedy tearing depends on the order of the variables: keep the best of a few
+        tears, local = min((_tear(order, assign, sol) for order in
+                            (vs, vs[::-1], sorted(vs, key=lambda v: -len(assign[v].args)))),
+                           key=lambda got: len(got[0]))
         small = len(tears) <= SYMBOLIC_MAX_TEARS or (len(tears) == 2
                                                       and len(vs) <= SYMBOLIC_SMALL_LOOP)
         if mode == "auto" and not carries and not small:
@@ -542,7 +537,7 @@ def _solve_loop(vs: list[sympy.Symbol], w: _Work, sol: dict[sympy.Symbol, sympy.
 
 
 def _tear(vs: list[sympy.Symbol], assign: dict[sympy.Symbol, sympy.Expr],
-          sol: dict[sympy.Symbol, sympy.Expr], G: nx.DiGraph
+          sol: dict[sympy.Symbol, sympy.Expr]
           ) -> tuple[list[sympy.Symbol], dict[sympy.Symbol, sympy.Expr]]:
     """Tear a (small) loop.
 
@@ -551,8 +546,12 @@ def _tear(vs: list[sympy.Symbol], assign: dict[sympy.Symbol, sympy.Expr],
     system in the tear variables is solved. Solving all bond variables of a loop at once makes
     symbolic LU and cancellation blow up on loops through several two-ports.
     """
+    import networkx as nx
     order = {v: k for k, v in enumerate(vs)}
-    H = G.subgraph(vs).copy()
+    inloop = set(vs)
+    H = nx.DiGraph()
+    H.add_nodes_from(vs)
+    H.add_edges_from((d, v) for v in vs for d in assign[v].free_symbols if d in inloop)
     tears: list[sympy.Symbol] = []
     while True:
         cyclic = [c for c in nx.strongly_connected_components(H)
@@ -577,18 +576,12 @@ def _solve_z(zeqs: dict[sympy.Symbol, sympy.Expr], z_of: dict[C | I, sympy.Symbo
              ) -> dict[sympy.Symbol, sympy.Expr]:
     """Solve the placeholders of dependent storage, block by block."""
     names = {z: el.name for el, z in z_of.items()}
-    G = nx.DiGraph()
-    G.add_nodes_from(zeqs)
+    users: dict[sympy.Symbol, list[sympy.Symbol]] = {z: [] for z in zeqs}
     for z, ex in zeqs.items():
         for d in ex.free_symbols & set(zeqs):
-            G.add_edge(d, z)
-    cond = nx.condensation(G)
-    groups: dict[int, list[sympy.Symbol]] = {}
-    for v, c in cond.graph["mapping"].items():
-        groups.setdefault(c, []).append(v)
+            users[d].append(z)
     sol: dict[sympy.Symbol, sympy.Expr] = {}
-    for c in nx.topological_sort(cond):
-        vs = groups[c]
+    for vs in strongly_connected(users):
         eqs = [z - zeqs[z].xreplace({k: v for k, v in sol.items()}) for z in vs]
         what = "the dependent storage of " + ", ".join(repr(names[z]) for z in vs)
         sol.update(_solve_linear_block(eqs, vs, what, DerivativeCausalityError))

@@ -405,19 +405,22 @@ def _translate(model: Model) -> BondGraph:
 def _check_references(name: str, leaves: Sequence[Component], uf: _UnionFind,
                       members: dict[Port, list[Port]], path: dict[int, str]) -> None:
     """Every electrical network needs a Ground: otherwise its potentials float."""
-    import networkx as nx
     from .electrical import Ground
-    G = nx.Graph()
+    nets = _UnionFind()  # nodes joined through components (no networkx import: first use)
+    order: dict[Port, None] = {}
     grounded: set[Port] = set()
     for comp in leaves:
         pins = [p for p in comp.ports.values() if p.domain is Domain.ELECTRICAL]
         roots = [uf.find(p) for p in pins]
-        G.add_nodes_from(roots)
+        order.update(dict.fromkeys(roots))
         for r in roots[1:]:
-            G.add_edge(roots[0], r)
+            nets.union(roots[0], r)
         if isinstance(comp, Ground):
             grounded.update(roots)
-    for cc in nx.connected_components(G):
+    comps: dict[Port, set[Port]] = {}
+    for r in order:
+        comps.setdefault(nets.find(r), set()).add(r)
+    for cc in comps.values():
         if not cc & grounded:
             ports = sorted(path[id(p)] for r in cc for p in members[r])
             raise PortConnectionError(
