@@ -100,6 +100,8 @@ def bridge_rows(quick: bool) -> list[dict[str, Any]]:
 def first_use_rows() -> list[dict[str, Any]]:
     t_import = _fresh("import time; t = time.perf_counter(); import bondgraph; "
                       "print(time.perf_counter() - t)")
+    t_deps = _fresh("import time; t = time.perf_counter(); import sympy, numpy; "
+                    "print(time.perf_counter() - t)")
     t_stage = _fresh("import stages.model as sm, time; t = time.perf_counter(); "
                      "sm.build_stage(sm.CALIBRATED); print(time.perf_counter() - t)")
     with tempfile.TemporaryDirectory() as cache:
@@ -109,6 +111,8 @@ def first_use_rows() -> list[dict[str, Any]]:
                      env={"BONDGRAPH_CACHE": cache})
     return [dict(name="import bondgraph (fresh process)", value=t_import, unit="s",
                  target="<= 0.4 s", ok=t_import <= 0.4),
+            dict(name="  baseline: import sympy, numpy (its floor)", value=t_deps, unit="s",
+                 target="", ok=None),
             dict(name="build_stage(CALIBRATED) (fresh process)", value=t_stage, unit="s",
                  target="<= 0.3 s", ok=t_stage <= 0.3),
             dict(name="first C module, cold cache (RC circuit)", value=t_c, unit="s",

@@ -20,8 +20,12 @@ Examples
 >>> from bondgraph.numeric import BoundModel
 >>> s = from_netlist(wheatstone_bridge()).compile(algebraic="implicit")
 >>> m = BoundModel(s)
->>> abs(m.rhs(s.x0, [1.0])[0]) > 0
-True
+
+With the capacitor empty, nodes a and b are one: 1 V drives 0.5 + 100 || 220 + 330 || 150 Ohm,
+and the capacitor takes the difference of the currents in R1 and R3 (2.1755 mA into 1 mF):
+
+>>> print(f"{m.rhs(s.x0, [1.0])[0]:.5g}")
+2.1755
 """
 
 from __future__ import annotations
