@@ -128,16 +128,26 @@ def chain_rows(repeat: int) -> list[dict[str, Any]]:
     s = chain_model(n).compile()
     simulate(s, (0, 0.01), inputs={"F": 1.0}, method="RK45")  # lambdify once
     hand = chain_rhs_numpy(n)
+    grid = np.linspace(0.0, 1.0, 501)  # simulate's default output grid, for both
     t_lib = median_time(lambda: simulate(s, (0, 1), inputs={"F": 1.0}, method="RK45",
                                          rtol=1e-6, atol=1e-9), repeat)
     t_ref = median_time(lambda: solve_ivp(hand, (0, 1), np.zeros(2 * n), method="RK45",
-                                          rtol=1e-6, atol=1e-9), repeat)
-    return [dict(name="chain of 500 masses, 1 s RK45: bondgraph", value=t_lib, unit="s",
+                                          rtol=1e-6, atol=1e-9, t_eval=grid), repeat)
+    bound = BoundModel(s)
+    u = np.array([1.0])
+    t_rhs = median_time(lambda: solve_ivp(lambda t, x: bound.rhs(x, u), (0, 1),
+                                          np.zeros(2 * n), method="RK45", rtol=1e-6,
+                                          atol=1e-9), repeat)
+    t_hand = median_time(lambda: solve_ivp(hand, (0, 1), np.zeros(2 * n), method="RK45",
+                                           rtol=1e-6, atol=1e-9), repeat)
+    return [dict(name="chain of 500 masses, 1 s RK45: simulate()", value=t_lib, unit="s",
                  target="", ok=None),
-            dict(name="  baseline: hand-written numpy rhs", value=t_ref, unit="s", target="",
-                 ok=None),
-            dict(name="  ratio", value=t_lib / t_ref, unit="x", target="<= 2", ok=t_lib / t_ref
-                 <= 2.0)]
+            dict(name="  baseline: hand-written numpy rhs, same t_eval", value=t_ref, unit="s",
+                 target="", ok=None),
+            dict(name="  ratio", value=t_lib / t_ref, unit="x", target="<= 2",
+                 ok=t_lib / t_ref <= 2.0),
+            dict(name="  solve_ivp on BoundModel.rhs / on the hand rhs", value=t_rhs / t_hand,
+                 unit="x", target="", ok=None)]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -233,15 +233,25 @@ class BoundModel:
         p = self.system.parameter_vector(self.params)
         object.__setattr__(self, "p", p)
         object.__setattr__(self, "_plist", p.tolist())
+        key = tuple(self._plist)
         if self.system.blocks:  # implicit algebraic blocks: solved at each evaluation
-            from .implicit import ImplicitModel
-            object.__setattr__(self, "_implicit", ImplicitModel(self.system, self._plist))
+            from .implicit import ImplicitModel, implicit_functions
+            holder = implicit_functions(self.system).__dict__
+            got = holder.get("_bound")
+            if got is None or got[0] != key:  # factorisations kept for the last parameter set
+                got = (key, ImplicitModel(self.system, self._plist))
+                holder["_bound"] = got  # a cache of derived numbers, not state
+            object.__setattr__(self, "_implicit", got[1])
             return
         object.__setattr__(self, "_fns", numeric_functions(self.system))
         if self.system.n_states < _AFFINE_MIN_STATES:
             pre, rhs_q = hoisted_scalar(self.system)
             object.__setattr__(self, "_hoisted", (rhs_q, self._plist, pre(self._plist)))
         else:
+            got = self._fns.__dict__.get("_bound_matrix")
+            if got is not None and got[0] == key:  # the matrix of the last parameter set
+                object.__setattr__(self, "_matrix", got[1])
+                return
             import scipy.sparse
             sp = affine_split(self.system)
             n = self.system.n_states
@@ -254,8 +264,9 @@ class BoundModel:
             assert sp.rest_args is not None
             rx, ru, rp = (np.array(i, dtype=int) for i in sp.rest_args)
             prest = [self._plist[i] for i in sp.rest_args[2]]
-            object.__setattr__(self, "_matrix", (A, np.array(sp.rest_rows, dtype=int), sp.rest,
-                                                 rx, ru, prest))
+            mat = (A, np.array(sp.rest_rows, dtype=int), sp.rest, rx, ru, prest)
+            object.__setattr__(self, "_matrix", mat)
+            self._fns.__dict__["_bound_matrix"] = (key, mat)  # a cache of derived numbers
 
     def rhs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``dx/dt`` at state ``x`` and input ``u``."""
