@@ -285,16 +285,20 @@ def energy_rate(system: ODESystem, H: sympy.Expr) -> sympy.Expr:
 
 
 class Evaluator:
-    """Evaluate expressions of (x, u, p) at numeric points."""
+    """Evaluate expressions of (x, u, p) at numeric points; the unknowns of implicit
+    algebraic blocks (large or nonlinear loops) are solved first."""
 
     def __init__(self, system: ODESystem, exprs: Sequence[sympy.Expr]) -> None:
+        from bondgraph.implicit import ImplicitModel
         args = (list(system.state_symbols), list(system.input_symbols),
-                list(system.parameter_symbols))
+                list(system.parameter_symbols), list(system.block_symbols))
         self.fn = sympy.lambdify(args, list(exprs), modules="math")
         self.p = system.parameter_vector().tolist()
+        self.blocks = ImplicitModel(system, self.p) if system.blocks else None
 
     def __call__(self, x: Sequence[float], u: Sequence[float]) -> list[float]:
-        return [float(v) for v in self.fn(list(x), list(u), self.p)]
+        z = self.blocks.solve(list(x), list(u)) if self.blocks is not None else []
+        return [float(v) for v in self.fn(list(x), list(u), self.p, z)]
 
 
 def compile_or_ill_posed(bg: BondGraph | Model) -> ODESystem | None:
