@@ -176,15 +176,18 @@ class BondGraph:
         from .causality import assign_causality
         return assign_causality(self.topology())
 
-    def compile(self, *, check_units: bool = True) -> "ODESystem":
-        """Derive the reduced explicit ODE of this bond graph.
+    def compile(self, *, algebraic: str = "auto", check_units: bool = True) -> "ODESystem":
+        """Derive the reduced ODE of this bond graph.
 
-        With ``check_units`` (the default) every derived equation is checked for dimensional
-        consistency (:func:`bondgraph.dimensions.check_dimensions`), which raises a
+        ``algebraic`` ("auto", "symbolic" or "implicit") chooses how algebraic loops are solved,
+        see :func:`bondgraph.derive.derive`. With ``check_units`` (the default) every derived
+        equation is checked for dimensional consistency
+        (:func:`bondgraph.dimensions.check_dimensions`), which raises a
         :class:`~bondgraph.errors.DimensionError` naming the element and the offending term.
         """
         from .derive import derive
-        system = derive(self.causality(), name=self.name)
+        system = derive(self.causality(), name=self.name,
+                        algebraic=algebraic)  # type: ignore[arg-type]
         if check_units:
             from .dimensions import check_dimensions
             check_dimensions(system)

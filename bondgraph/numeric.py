@@ -49,9 +49,11 @@ def _lambdify(args: tuple[Any, ...], exprs: list[sympy.Expr], modules: Any) -> C
     return sympy.lambdify(args, exprs, modules=modules, cse=True, docstring_limit=0)
 
 
-@dataclass(frozen=True)
 class NumericFunctions:
     """Lambdified functions of a system, ``f(x, u, p)`` with positional argument lists.
+
+    Each function is lambdified on first use (a compiled model ready in a fraction of a second;
+    lambdify and the symbolic Jacobian are the expensive steps, and most uses need only some).
 
     Attributes
     ----------
@@ -63,37 +65,63 @@ class NumericFunctions:
         ``(x, u, p) -> list`` of the non-zero Jacobian entries at :attr:`jac_index`.
     """
 
-    system: "ODESystem"
-    rhs_scalar: Callable[..., list[float]]
-    rhs_vector: Callable[..., list[Any]]
-    outputs_scalar: Callable[..., list[float]]
-    outputs_vector: Callable[..., list[Any]]
-    jac_index: tuple[tuple[int, int], ...]
-    jac_scalar: Callable[..., list[float]]
+    def __init__(self, system: "ODESystem") -> None:
+        self.system = system
+        self._built: dict[str, Any] = {}  # a cache of derived functions, not state
+
+    def _get(self, key: str, build: Callable[[], Any]) -> Any:
+        got = self._built.get(key)
+        if got is None:
+            got = build()
+            self._built[key] = got
+        return got
+
+    def _args(self) -> tuple[list[sympy.Symbol], ...]:
+        s = self.system
+        return (list(s.state_symbols), list(s.input_symbols), list(s.parameter_symbols))
+
+    @property
+    def rhs_scalar(self) -> Callable[..., list[float]]:
+        return self._get("rhs_scalar", lambda: _lambdify(self._args(), list(self.system.rhs),
+                                                          _MATH))
+
+    @property
+    def rhs_vector(self) -> Callable[..., list[Any]]:
+        return self._get("rhs_vector", lambda: _lambdify(self._args(), list(self.system.rhs),
+                                                          _NUMPY))
+
+    @property
+    def outputs_scalar(self) -> Callable[..., list[float]]:
+        return self._get("outputs_scalar", lambda: _lambdify(
+            self._args(), [o.expr for o in self.system.outputs], _MATH))
+
+    @property
+    def outputs_vector(self) -> Callable[..., list[Any]]:
+        return self._get("outputs_vector", lambda: _lambdify(
+            self._args(), [o.expr for o in self.system.outputs], _NUMPY))
+
+    def _jac(self) -> dict[tuple[int, int], sympy.Expr]:
+        return self._get("jac", lambda: self.system.jacobian_entries("x"))
+
+    @property
+    def jac_index(self) -> tuple[tuple[int, int], ...]:
+        return tuple(self._jac())
+
+    @property
+    def jac_scalar(self) -> Callable[..., list[float]]:
+        jac = self._jac()
+        return self._get("jac_scalar", lambda: _lambdify(self._args(), [jac[k] for k in jac],
+                                                          _MATH))
 
 
 def numeric_functions(system: "ODESystem") -> NumericFunctions:
-    """Lambdify the system's right-hand side, outputs and sparse Jacobian."""
+    """The system's right-hand side, outputs and sparse Jacobian as Python functions
+    (lambdified on first use of each)."""
     cache = system.__dict__.get("_numeric_functions")
     if cache is not None:
         return cache
-    x = list(system.state_symbols)
-    u = list(system.input_symbols)
-    p = list(system.parameter_symbols)
-    args = (x, u, p)
-    rhs = list(system.rhs)
-    outs = [o.expr for o in system.outputs]
-    jac = system.jacobian_entries("x")
-    idx = tuple(jac)
-    nf = NumericFunctions(
-        system,
-        _lambdify(args, rhs, _MATH),
-        _lambdify(args, rhs, _NUMPY),
-        _lambdify(args, outs, _MATH),
-        _lambdify(args, outs, _NUMPY),
-        idx,
-        _lambdify(args, [jac[k] for k in idx], _MATH),
-    )
+    system.require_explicit("numeric_functions (the lambdified explicit equations)")
+    nf = NumericFunctions(system)
     object.__setattr__(system, "_numeric_functions", nf)  # a cache, not state
     return nf
 
@@ -115,6 +143,9 @@ class AffineSplit:
     coeffs: Callable[..., list[float]]
     rest_rows: tuple[int, ...]
     rest: Callable[..., list[float]]
+    rest_args: tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]] | None = None
+    """Indices of the states, inputs and parameters :attr:`rest` takes (``None``: all): the
+    remainder of a large model touches only a few of them."""
 
 
 def affine_split(system: "ODESystem") -> AffineSplit:
@@ -146,8 +177,11 @@ def affine_split(system: "ODESystem") -> AffineSplit:
             rest.append(r)
     args = (list(system.state_symbols), list(system.input_symbols),
             list(system.parameter_symbols))
+    used = set().union(*(r.free_symbols for r in rest)) if rest else set()
+    picks = tuple(tuple(i for i, q in enumerate(group) if q in used) for group in args)
+    sub = tuple([group[i] for i in pick] for group, pick in zip(args, picks))
     sp = AffineSplit(tuple(index), _lambdify(args[2:], coeffs, _MATH), tuple(rest_rows),
-                     _lambdify(args, rest, _MATH))
+                     _lambdify(sub, rest, _MATH), (picks[0], picks[1], picks[2]))
     object.__setattr__(fns, "_affine_split", sp)
     return sp
 
@@ -199,11 +233,25 @@ class BoundModel:
         p = self.system.parameter_vector(self.params)
         object.__setattr__(self, "p", p)
         object.__setattr__(self, "_plist", p.tolist())
+        key = tuple(self._plist)
+        if self.system.blocks:  # implicit algebraic blocks: solved at each evaluation
+            from .implicit import ImplicitModel, implicit_functions
+            holder = implicit_functions(self.system).__dict__
+            got = holder.get("_bound")
+            if got is None or got[0] != key:  # factorisations kept for the last parameter set
+                got = (key, ImplicitModel(self.system, self._plist))
+                holder["_bound"] = got  # a cache of derived numbers, not state
+            object.__setattr__(self, "_implicit", got[1])
+            return
         object.__setattr__(self, "_fns", numeric_functions(self.system))
         if self.system.n_states < _AFFINE_MIN_STATES:
             pre, rhs_q = hoisted_scalar(self.system)
             object.__setattr__(self, "_hoisted", (rhs_q, self._plist, pre(self._plist)))
         else:
+            got = self._fns.__dict__.get("_bound_matrix")
+            if got is not None and got[0] == key:  # the matrix of the last parameter set
+                object.__setattr__(self, "_matrix", got[1])
+                return
             import scipy.sparse
             sp = affine_split(self.system)
             n = self.system.n_states
@@ -213,39 +261,59 @@ class BoundModel:
                                         shape=(n, n))
             if n <= _DENSE_MAX_STATES:  # a dense product has far less call overhead
                 A = A.toarray()
-            object.__setattr__(self, "_matrix", (A, np.array(sp.rest_rows, dtype=int), sp.rest))
+            assert sp.rest_args is not None
+            rx, ru, rp = (np.array(i, dtype=int) for i in sp.rest_args)
+            prest = [self._plist[i] for i in sp.rest_args[2]]
+            mat = (A, np.array(sp.rest_rows, dtype=int), sp.rest, rx, ru, prest)
+            object.__setattr__(self, "_matrix", mat)
+            self._fns.__dict__["_bound_matrix"] = (key, mat)  # a cache of derived numbers
 
     def rhs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``dx/dt`` at state ``x`` and input ``u``."""
         mat = self.__dict__.get("_matrix")
         if mat is None:
-            return np.array(self.rhs_list(x.tolist(), u.tolist()), dtype=float)
-        A, rows, rest = mat
+            return np.array(self.rhs_list(np.asarray(x, dtype=float).tolist(),
+                                          np.asarray(u, dtype=float).tolist()), dtype=float)
+        A, rows, rest, rx, ru, prest = mat
         out = A @ x
         if rows.size:
-            out[rows] += rest(x.tolist(), u.tolist(), self._plist)
+            out[rows] += rest(x[rx].tolist(), np.asarray(u, dtype=float)[ru].tolist(), prest)
         return out
 
     def rhs_list(self, x: list[float], u: list[float]) -> list[float]:
         """``dx/dt`` on plain lists (no numpy): the cheapest call for tiny systems."""
         h = self.__dict__.get("_hoisted")
         if h is None:
+            im = self.__dict__.get("_implicit")
+            if im is not None:
+                return im.rhs_list(x, u)
             return self._fns.rhs_scalar(x, u, self._plist)
         return h[0](x, u, h[1], h[2])
 
     def outputs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Outputs ``y`` at ``(x, u)``."""
+        im = self.__dict__.get("_implicit")
+        if im is not None:
+            return np.array(im.outputs_list(np.asarray(x, dtype=float).tolist(),
+                                            np.asarray(u, dtype=float).tolist()), dtype=float)
         return np.array(self._fns.outputs_scalar(x.tolist(), u.tolist(), self._plist),
                         dtype=float)
 
     def outputs_batch(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
         """Outputs for many points: ``X`` is ``(n_states, N)``, ``U`` is ``(n_inputs, N)``."""
         n = X.shape[1]
+        if "_implicit" in self.__dict__:
+            return np.array([self.outputs(X[:, k], U[:, k]) for k in range(n)],
+                            dtype=float).reshape(n, -1).T.reshape(-1, n)
         vals = self._fns.outputs_vector(X, U, self.p[:, None] if self.p.size else self.p)
         return np.array([np.broadcast_to(v, (n,)) for v in vals], dtype=float).reshape(-1, n)
 
     def jacobian(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Dense ``df/dx`` at ``(x, u)`` (built from the sparse symbolic entries)."""
+        im = self.__dict__.get("_implicit")
+        if im is not None:  # total derivative through the blocks (implicit differentiation)
+            return im.jacobians(np.asarray(x, dtype=float).tolist(),
+                                np.asarray(u, dtype=float).tolist(), "fx")["fx"]
         n = self.system.n_states
         J = np.zeros((n, n))
         vals = self._fns.jac_scalar(x.tolist(), u.tolist(), self._plist)

@@ -7,9 +7,8 @@ from enum import Enum
 from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
-from .errors import BondGraphError, InputError, SimulationError
+from .errors import AlgebraicSolveError, BondGraphError, InputError, SimulationError
 from .numeric import BoundModel
 from .signals import Signal, as_signal
 
@@ -145,6 +144,7 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
     -------
     SimulationResult
     """
+    from scipy.integrate import solve_ivp  # imported on use: keeps `import bondgraph` light
     t0, t1 = float(t_span[0]), float(t_span[-1])
     if not t1 > t0:
         raise SimulationError(f"t_span must increase, got ({t0}, {t1})")
@@ -167,7 +167,11 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
             return np.array([f if f is not None else s(t) for f, s in zip(frozen, sigs)])
 
         def fun(t: float, x: np.ndarray) -> np.ndarray:
-            return model.rhs(x, u_at(t))
+            try:
+                return model.rhs(x, u_at(t))
+            except AlgebraicSolveError as exc:  # an implicit block: name the time
+                raise AlgebraicSolveError(f"system {system.name!r}: {exc} at t = {t:.9g} s"
+                                          ) from None
 
         def jac(t: float, x: np.ndarray) -> np.ndarray:
             return model.jacobian(x, u_at(t))

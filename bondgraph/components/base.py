@@ -351,13 +351,17 @@ class Model:
             bg = _simplify(bg)
         return bg
 
-    def compile(self, *, simplify: bool = True, check_units: bool = True) -> Any:
+    def compile(self, *, simplify: bool = True, algebraic: str = "auto",
+                check_units: bool = True) -> Any:
         """Translate, assign causality and derive the reduced ODE (an ``ODESystem``).
 
-        With ``check_units`` (the default) the derived equations are checked for dimensional
+        ``algebraic`` ("auto", "symbolic" or "implicit") chooses how algebraic loops are solved:
+        see :func:`bondgraph.derive.derive`; ``ODESystem.loops`` reports the choice. With
+        ``check_units`` (the default) the derived equations are checked for dimensional
         consistency (see :mod:`bondgraph.dimensions`).
         """
-        return self.bond_graph(simplify=simplify).compile(check_units=check_units)
+        return self.bond_graph(simplify=simplify).compile(algebraic=algebraic,
+                                                          check_units=check_units)
 
 
 def _flatten(model: Model, prefix: str, qual: dict[int, str], leaves: list[Component],
@@ -415,19 +419,22 @@ def _translate(model: Model) -> BondGraph:
 def _check_references(name: str, leaves: Sequence[Component], uf: _UnionFind,
                       members: dict[Port, list[Port]], path: dict[int, str]) -> None:
     """Every electrical network needs a Ground: otherwise its potentials float."""
-    import networkx as nx
     from .electrical import Ground
-    G = nx.Graph()
+    nets = _UnionFind()  # nodes joined through components (no networkx import: first use)
+    order: dict[Port, None] = {}
     grounded: set[Port] = set()
     for comp in leaves:
         pins = [p for p in comp.ports.values() if p.domain is Domain.ELECTRICAL]
         roots = [uf.find(p) for p in pins]
-        G.add_nodes_from(roots)
+        order.update(dict.fromkeys(roots))
         for r in roots[1:]:
-            G.add_edge(roots[0], r)
+            nets.union(roots[0], r)
         if isinstance(comp, Ground):
             grounded.update(roots)
-    for cc in nx.connected_components(G):
+    comps: dict[Port, set[Port]] = {}
+    for r in order:
+        comps.setdefault(nets.find(r), set()).add(r)
+    for cc in comps.values():
         if not cc & grounded:
             ports = sorted(path[id(p)] for r in cc for p in members[r])
             raise PortConnectionError(
