@@ -40,6 +40,15 @@ COLUMNS: Mapping[str, tuple[str, bool]] = {
     "voltage": ("V", True),
     "counts": ("-", True),
     "current": ("A", False),
+    # written by the runtime loop (stages.runtime); optional, read and checked, not returned
+    "reference": ("m", False),
+    "command": ("V", False),
+    "twin_current": ("A", False),
+    "twin_speed": ("rad/s", False),
+    "twin_position": ("m", False),
+    "residual": ("m", False),
+    "mode": ("-", False),
+    "faults": ("-", False),
 }
 
 

@@ -1,0 +1,366 @@
+"""The ``sim`` backend: the stage simulated tick by tick, in real time or faster.
+
+The simulated stage has its own "true" parameters (:func:`true_params`, a perturbed copy of
+:data:`~stages.params.CALIBRATED`, so the twin beside it is never exactly right), encoder
+quantisation (counts of a 500 PPR x4 encoder presented as a wrapping unsigned 32-bit hardware
+counter, decoded by the same :class:`~stages.runtime.interfaces.WrapCounter` as on hardware),
+noise, and injectable faults (:class:`SimFaults`): an obstruction (wall, load, friction change),
+supply sag, a driver fault (the fault pin), one bridge direction failing, encoder spikes and a
+stuck counter, an e-stop press.
+
+The plant is the compiled RK4 ticker of :func:`stages.sim.make_plant_stepper`, advanced to the
+clock's time whenever the encoder is read, the voltage held in between (zero-order hold). With
+``realtime=False`` the clock is a :class:`~stages.runtime.interfaces.VirtualClock` and a run goes
+as fast as the computer allows.
+
+Examples
+--------
+>>> be = sim_backend(SimConfig(realtime=False))
+>>> be.drive.enable(); be.drive.set_voltage(24.0)
+>>> be.clock.sleep_until(0.1); r = be.encoder.read()
+>>> 0 < r.counts / be.counts_per_metre < 2e-3     # about 1 mm in 0.1 s at 24 V
+True
+>>> be.close()
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass, field
+from typing import Any
+
+from ...encoder import _EDGE_EPS
+from ...model import build_stage
+from ...obstruction import Obstruction
+from ...params import CALIBRATED, StageParams
+from ...sim import DEFAULT_SUBSTEPS, make_plant_stepper
+from ..errors import RuntimeConfigError
+from ..interfaces import (Backend, EncoderReading, MonotonicClock, VirtualClock, WrapCounter,
+                          WrapState)
+
+__all__ = ["SimConfig", "SimFaults", "SimStage", "sim_backend", "true_params"]
+
+
+def true_params(base: StageParams = CALIBRATED) -> StageParams:
+    """The simulated stage's "true" parameters: ``base`` with every loss a few % off.
+
+    Resistance +4 %, motor constant -2 %, Coulomb friction +8 % / -5 % (positive / negative
+    motion), viscous friction +10 % / -7 %: inside what a calibration leaves open, so the twin
+    (built on ``base``) shows small nominal residuals, as it would on the real stage.
+    """
+    k = base.Kb * 0.98
+    return base.with_values({"R": base.R * 1.04, "Kb": k, "Ka": k,
+                             "Fc_pos": base.Fc_pos * 1.08, "Fc_neg": base.Fc_neg * 0.95,
+                             "Fs_pos": base.Fs_pos * 1.08, "Fs_neg": base.Fs_neg * 0.95,
+                             "b_pos": base.b_pos * 1.10, "b_neg": base.b_neg * 0.93},
+                            name="sim-true", fitted_to="stages.runtime.backends.sim.true_params")
+
+
+def _window(name: str, w: tuple[float, ...] | None, n: int) -> None:
+    if w is None:
+        return
+    if len(w) != n or not all(isinstance(v, (int, float)) for v in w) or not w[0] < w[1]:
+        raise RuntimeConfigError(f"SimFaults: {name} must be a tuple of {n} numbers with "
+                                 f"t_on < t_off [s], got {w!r}")
+
+
+@dataclass(frozen=True)
+class SimFaults:
+    """Faults injected into the simulated stage (times on the run's clock [s]).
+
+    Parameters
+    ----------
+    obstruction : Obstruction, optional
+        Wall, added load, friction change (:mod:`stages.obstruction`).
+    supply : tuple (t_on, t_off, volts), optional
+        Supply sag to ``volts`` [V] during ``[t_on, t_off)``.
+    driver_fault : tuple (t_on, t_off), optional
+        The driver trips: the bridge goes off and the fault pin reads active.
+    direction_failure : tuple (t_on, t_off, sign), optional
+        One direction of the bridge (``sign`` +1 or -1) delivers no voltage (no fault pin).
+    encoder_spike : tuple (t, counts), optional
+        One reading off by ``counts``.
+    encoder_stuck : tuple (t_on, t_off), optional
+        The counter stops changing.
+    estop : float, optional
+        Time the e-stop is pressed [s] (it stays pressed).
+    """
+
+    obstruction: Obstruction | None = None
+    supply: tuple[float, float, float] | None = None
+    driver_fault: tuple[float, float] | None = None
+    direction_failure: tuple[float, float, int] | None = None
+    encoder_spike: tuple[float, int] | None = None
+    encoder_stuck: tuple[float, float] | None = None
+    estop: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.obstruction is not None and not isinstance(self.obstruction, Obstruction):
+            raise RuntimeConfigError(f"SimFaults: obstruction must be a stages.Obstruction, got "
+                                     f"{self.obstruction!r}")
+        _window("supply", self.supply, 3)
+        _window("driver_fault", self.driver_fault, 2)
+        _window("direction_failure", self.direction_failure, 3)
+        _window("encoder_stuck", self.encoder_stuck, 2)
+        if self.direction_failure is not None and self.direction_failure[2] not in (1, -1):
+            raise RuntimeConfigError("SimFaults: direction_failure's sign must be +1 or -1")
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Settings of the simulated stage.
+
+    Parameters
+    ----------
+    params : StageParams
+        The stage's true parameters (default :func:`true_params`).
+    realtime : bool
+        True: the monotonic clock (sleeps to each deadline); False: virtual time.
+    dt : float
+        Plant tick [s] (the control period).
+    substeps : int
+        RK4 steps per tick.
+    x0 : float
+        Initial carriage position [m].
+    count_noise : float
+        Standard deviation of the encoder noise [counts] (0: quantisation only).
+    current_noise : float
+        Standard deviation of the current-sense noise [A].
+    raw_offset : int
+        Initial value of the simulated 32-bit hardware counter (e.g. ``2**32 - 1000`` to cross
+        the wrap early).
+    seed : int
+        Noise seed.
+    faults : SimFaults
+    spin : float
+        Busy-wait before each deadline of the real-time clock [s].
+    """
+
+    params: StageParams = field(default_factory=true_params)
+    realtime: bool = True
+    dt: float = 1e-3
+    substeps: int = DEFAULT_SUBSTEPS
+    x0: float = 0.0
+    count_noise: float = 0.0
+    current_noise: float = 0.02
+    raw_offset: int = 0
+    seed: int = 0
+    faults: SimFaults = SimFaults()
+    spin: float = 100e-6
+
+    def __post_init__(self) -> None:
+        if not (self.dt > 0 and math.isfinite(self.dt)):
+            raise RuntimeConfigError(f"SimConfig: dt must be a positive number [s], got "
+                                     f"{self.dt!r}")
+        if not (self.count_noise >= 0 and self.current_noise >= 0):
+            raise RuntimeConfigError("SimConfig: count_noise [counts] and current_noise [A] "
+                                     "must be >= 0")
+
+
+class SimStage:
+    """The simulated stage: plant state, H-bridge, encoder, current sense and e-stop.
+
+    It implements :class:`~stages.runtime.interfaces.Drive` itself; :attr:`encoder_input`,
+    :attr:`current_input` and :attr:`estop_input` are its other faces.
+    """
+
+    def __init__(self, config: SimConfig, clock: Any) -> None:
+        self.config = c = config
+        self.clock = clock
+        self.v_supply = float(c.params.V_supply)
+        obs = c.faults.obstruction
+        self.model = build_stage(c.params, obstruction=obs)
+        m = self.model
+        names = m.system.input_names
+        self._iv, self._ip = names.index(m.voltage_input), names.index(m.load_input)
+        self._iw = names.index(m.wall_input) if m.wall_input is not None else None
+        self._ix = m.system.state_index(m.position_state)
+        self._ii = m.system.state_index("motor.L.i")
+        self._iomega = m.system.state_index("motor.rotor.w")
+        self._step = make_plant_stepper(m, c.dt, c.substeps, c.params).step_list
+        self._change_done = False
+        self.x: list[float] = m.initial_state(c.x0).tolist()
+        self._u = [0.0] * len(names)
+        self.cpm = m.encoder.counts_per_metre
+        self.ticks = 0                    # plant ticks done
+        self.origin: float | None = None  # clock time of plant t = 0
+        self.duty = 0.0
+        self.enabled = False
+        self.braking = False
+        self.commands = 0
+        self._rng = random.Random(c.seed)
+        self._wrap = WrapCounter(32, max_jump=2000)
+        self._wrap_state: WrapState | None = None
+        self._last_raw = 0
+        self.closed = False
+
+    # ---------------------------------------------------------------- time
+    @property
+    def t(self) -> float:
+        """Plant time [s]."""
+        return self.ticks * self.config.dt
+
+    def _advance(self) -> float:
+        now = self.clock.now()
+        if self.origin is None:
+            self.origin = now
+        target = int(math.floor((now - self.origin) / self.config.dt + 1e-6))
+        while self.ticks < target:
+            self._tick()
+        return now - self.origin
+
+    def _applied_voltage(self, t: float) -> float:
+        f = self.config.faults
+        if not self.enabled or self.braking:
+            return 0.0
+        if f.driver_fault is not None and f.driver_fault[0] <= t < f.driver_fault[1]:
+            return self._coast_voltage()
+        supply = self.v_supply
+        if f.supply is not None and f.supply[0] <= t < f.supply[1]:
+            supply = f.supply[2]
+        v = self.duty * supply
+        if f.direction_failure is not None:
+            t_on, t_off, sign = f.direction_failure
+            if t_on <= t < t_off and v * sign > 0:
+                return self._coast_voltage()
+        if self.duty == 0.0:
+            return self._coast_voltage()
+        return v
+
+    def _coast_voltage(self) -> float:
+        # all switches off: no current path; held at the back-EMF the current decays in ~L/R
+        return self.config.params.Kb * self.x[self._iomega] if abs(self.x[self._ii]) < 0.05 \
+            else 0.0
+
+    def _tick(self) -> None:
+        c = self.config
+        t = self.t
+        obs = c.faults.obstruction
+        if obs is not None and obs.friction_change is not None and not self._change_done \
+                and t >= obs.friction_change.t:
+            p = obs.friction_change.apply(c.params)
+            self._step = make_plant_stepper(self.model, c.dt, c.substeps, p).step_list
+            self._change_done = True
+        u = self._u
+        u[self._iv] = self._applied_voltage(t)
+        u[self._ip] = obs.load_at(t) if obs is not None else 0.0
+        if self._iw is not None and obs is not None and obs.wall is not None:
+            u[self._iw] = obs.wall.active(t)
+        self.x = self._step(self.x, u)
+        self.ticks += 1
+
+    # ---------------------------------------------------------------- drive
+    def enable(self) -> None:
+        self._advance()
+        self.enabled = True
+
+    def set_duty(self, duty: float) -> None:
+        self._advance()
+        self.duty = min(max(float(duty), -1.0), 1.0)
+        self.braking = False
+        self.commands += 1
+
+    def set_voltage(self, volts: float) -> None:
+        self.set_duty(volts / self.v_supply)
+
+    def coast(self) -> None:
+        self._advance()
+        self.duty = 0.0
+        self.braking = False
+
+    def brake(self) -> None:
+        self._advance()
+        self.duty = 0.0
+        self.braking = True
+
+    def fault(self) -> str | None:
+        f = self.config.faults.driver_fault
+        if f is not None and f[0] <= self.t < f[1]:
+            return "H-bridge fault pin active (simulated over-temperature)"
+        return None
+
+    def close(self) -> None:
+        if not self.closed:
+            self.coast()
+            self.enabled = False
+            self.closed = True
+
+    # ---------------------------------------------------------------- sensors
+    def read_encoder(self) -> EncoderReading:
+        t = self._advance()
+        c = self.config
+        f = c.faults
+        counts = math.floor(self.x[self._ix] * self.cpm + _EDGE_EPS)
+        if c.count_noise:
+            counts += int(round(self._rng.gauss(0.0, c.count_noise)))
+        pt = self.t
+        if f.encoder_spike is not None and abs(pt - f.encoder_spike[0]) < c.dt / 2:
+            counts += int(f.encoder_spike[1])
+        raw = (counts + c.raw_offset) % (1 << 32)
+        if f.encoder_stuck is not None and f.encoder_stuck[0] <= pt < f.encoder_stuck[1]:
+            raw = self._last_raw
+        self._last_raw = raw
+        if self._wrap_state is None:
+            self._wrap_state = self._wrap.start(raw, counts)
+            return EncoderReading(t, counts)
+        value, jump, self._wrap_state = self._wrap.update(self._wrap_state, raw)
+        return EncoderReading(t, value, f"encoder jump of {value - counts} counts in one tick"
+                              if jump else None)
+
+    def read_current(self) -> float:
+        return self.x[self._ii] + (self._rng.gauss(0.0, self.config.current_noise)
+                                   if self.config.current_noise else 0.0)
+
+    def estop_pressed(self) -> bool:
+        e = self.config.faults.estop
+        return e is not None and self.t >= e
+
+    @property
+    def position(self) -> float:
+        """True carriage position [m]."""
+        return self.x[self._ix]
+
+
+class _Face:
+    def __init__(self, fn: Any) -> None:
+        self._fn = fn
+
+
+class _EncoderFace(_Face):
+    def read(self) -> EncoderReading:
+        return self._fn()  # type: ignore[no-any-return]
+
+
+class _CurrentFace(_Face):
+    def read(self) -> float:
+        return self._fn()  # type: ignore[no-any-return]
+
+
+class _EStopFace(_Face):
+    def pressed(self) -> bool:
+        return self._fn()  # type: ignore[no-any-return]
+
+
+def sim_backend(config: SimConfig | None = None) -> Backend:
+    """The simulated stage as a :class:`~stages.runtime.interfaces.Backend`.
+
+    Parameters
+    ----------
+    config : SimConfig, optional
+        Default: real time, :func:`true_params`, no faults.
+
+    Returns
+    -------
+    Backend
+        ``name="sim"``, homed at the start position; ``backend.drive`` is the
+        :class:`SimStage` (its ``position`` is the true carriage position).
+    """
+    config = SimConfig() if config is None else config
+    if not isinstance(config, SimConfig):
+        raise RuntimeConfigError(f"sim_backend: config must be a SimConfig, got {config!r}")
+    clock = MonotonicClock(config.spin) if config.realtime else VirtualClock()
+    stage = SimStage(config, clock)
+    return Backend("sim", stage, _EncoderFace(stage.read_encoder), clock, stage.cpm,
+                   current=_CurrentFace(stage.read_current),
+                   estop=_EStopFace(stage.estop_pressed), homed=True, close=stage.close)
