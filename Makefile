@@ -21,7 +21,7 @@ typecheck: $(STAMP)
 	$(PY) -m mypy
 
 demo: $(STAMP)
-	MPLBACKEND=Agg $(PY) examples/demo.py
+	MPLBACKEND=Agg $(PY) examples/demo.py out/demo
 
 examples: $(STAMP)
 	for f in examples/*.py; do MPLBACKEND=Agg $(PY) $$f || exit 1; done

@@ -1,46 +1,23 @@
-"""The main job (`make demo`): the linear-stage twin on the simulated stage.
+"""The main job (`make demo`): the paper's Fig. 8 on the simulated stage, in real time.
 
-Until the twin supervisor lands, this runs the paper reproduction (the twin with its discrete PD
-controller at 1 kHz, encoder quantisation and the calibrated parameters, Figs. 2-5) and writes the
-report and plots into ``out/reproduce/``; without the ``stages`` package it falls back to an
-open-loop run of the stage model.
+The runtime (``stages.runtime``) runs the stage at 1 kHz on its simulated backend (its own
+"true" parameters, encoder quantisation), with the twin and the supervisor in lockstep: a 0.5 Hz
+sine tracked by the stiff controller, an obstruction at 3.3 s, its detection, the switch to the
+soft controller and the recovery. It prints the Table 3 comparison (paper vs this run) and writes
+the log (``stage-twin log v1``), the plot and the table into ``out/demo/`` (or the folder given
+as the first argument). Same as ``stage-twin demo``.
 """
 
 from __future__ import annotations
 
-import pathlib
 import sys
 
 
-def main() -> int:
-    out = pathlib.Path("out")
-    out.mkdir(exist_ok=True)
-    try:
-        from stages.reproduce import reproduce  # type: ignore[attr-defined]
-    except ImportError:
-        reproduce = None
-    if reproduce is not None:
-        report = reproduce(out / "reproduce")
-        print(report.markdown())
-        print(f"\nreport and figures written to {report.outdir}/")
-        return 0
-    import matplotlib
-    matplotlib.use("Agg")
-    from bondgraph import simulate
-    from bondgraph.library import motor_gear_screw_carriage
-    system = motor_gear_screw_carriage().compile()
-    print(system)
-    print(system.causality)
-    res = simulate(system, (0, 0.5), inputs={"V": 24.0, "P": 0.0})
-    axes = res.plot(["motor.L.i", "motor.rotor.w", "encoder.s"])
-    axes[0].figure.savefig(out / "stage_open_loop.png", dpi=120)
-    (out / "report.md").write_text(
-        "# Stage, open loop at 24 V\n\n"
-        f"final position {res['encoder.s'][-1] * 1e3:.3f} mm, "
-        f"final current {res['ammeter.i'][-1]:.3f} A\n")
-    print(f"wrote {out / 'stage_open_loop.png'} and {out / 'report.md'}")
-    return 0
+def main(argv: list[str]) -> int:
+    from stages.cli import main as stage_twin
+    out = argv[0] if argv else "out/demo"
+    return stage_twin(["demo", "--out", out, *argv[1:]])
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))

@@ -94,6 +94,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     r.add_argument("--sweep-duration", type=float, default=25.0,
                    help="length of the Fig. 4 sweep [s] (paper: 25)")
     r.set_defaults(fn=_reproduce)
+    from .cli_runtime import add_commands
+    add_commands(sub, list(sys.argv[1:] if argv is None else argv))
     args = ap.parse_args(argv)
     try:
         return int(args.fn(args))

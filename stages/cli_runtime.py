@@ -1,0 +1,309 @@
+"""``stage-twin run`` / ``demo`` / ``safe-stop``: the runtime on the command line.
+
+::
+
+    stage-twin run --backend sim|beaglebone|serial --trajectory sine:amplitude=1e-3,frequency=0.5
+                   --controller stiff|soft|auto --duration 10 [--log out/run/run.csv]
+                   [--hardware hw.json] [--port /dev/ttyACM0] [--fault obstruction:t=3.3,...]
+    stage-twin demo [--out out/demo] [--fast]
+    stage-twin safe-stop --backend beaglebone --hardware hw.json
+
+``run`` prints a live line (time, mode, tracking error, twin residual, voltage), then a summary
+(faults, mode switches, supervisor events, timing) and writes the log and a plot. On the
+``beaglebone`` and ``serial`` backends the loop runs under the guard
+(:mod:`stages.runtime.guard`) unless ``--no-guard`` is given.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from .errors import StageError
+
+__all__ = ["add_commands", "run_command", "demo_command"]
+
+_FAULTS = {
+    "obstruction": {"t": 3.3, "t_off": math.inf, "position": -2e-3, "side": -1.0},
+    "load": {"t": 1.0, "force": 200.0},
+    "friction": {"t": 1.0, "scale": 1.5},
+    "supply": {"t": 1.0, "t_off": math.inf, "volts": 12.0},
+    "driver": {"t": 1.0, "t_off": math.inf},
+    "direction": {"t": 1.0, "t_off": math.inf, "sign": 1.0},
+    "encoder-spike": {"t": 1.0, "counts": 50000.0},
+    "encoder-stuck": {"t": 1.0, "t_off": math.inf},
+    "estop": {"t": 1.0},
+}
+
+
+def _sim_faults(specs: list[str]) -> Any:
+    from .obstruction import FrictionChange, Obstruction, Wall
+    from .runtime.backends.sim import SimFaults
+    from .runtime.errors import RuntimeConfigError
+    from .runtime.scenario import parse_options
+    kw: dict[str, Any] = {}
+    wall = load = change = None
+    for spec in specs:
+        name, _, opts = spec.partition(":")
+        if name not in _FAULTS:
+            raise RuntimeConfigError(f"--fault {name!r} is unknown; use one of "
+                                     f"{', '.join(_FAULTS)}")
+        o = parse_options(opts, _FAULTS[name], f"--fault {name}")
+        if name == "obstruction":
+            wall = Wall(position=o["position"], side=int(o["side"]), t_on=o["t"],
+                        t_off=o["t_off"])
+        elif name == "load":
+            t1, force = o["t"], o["force"]
+            load = (lambda t, t1=t1, f=force: f if t >= t1 else 0.0)
+        elif name == "friction":
+            change = FrictionChange(o["t"], o["scale"])
+        elif name == "supply":
+            kw["supply"] = (o["t"], o["t_off"], o["volts"])
+        elif name == "driver":
+            kw["driver_fault"] = (o["t"], o["t_off"])
+        elif name == "direction":
+            kw["direction_failure"] = (o["t"], o["t_off"], int(o["sign"]))
+        elif name == "encoder-spike":
+            kw["encoder_spike"] = (o["t"], int(o["counts"]))
+        elif name == "encoder-stuck":
+            kw["encoder_stuck"] = (o["t"], o["t_off"])
+        else:
+            kw["estop"] = o["t"]
+    if wall or load or change:
+        kw["obstruction"] = Obstruction(wall=wall, load=load, friction_change=change)
+    return SimFaults(**kw)
+
+
+def _backend(args: argparse.Namespace) -> Any:
+    if args.backend == "sim":
+        from .runtime.backends.sim import SimConfig, sim_backend
+        return sim_backend(SimConfig(realtime=not args.fast, faults=_sim_faults(args.fault)))
+    if args.fault:
+        from .runtime.errors import RuntimeConfigError
+        raise RuntimeConfigError("--fault injects faults into the simulated stage only "
+                                 "(--backend sim)")
+    if args.backend == "beaglebone":
+        from .runtime.backends.beaglebone import BeagleBoneConfig, beaglebone_backend
+        data = json.loads(Path(args.hardware).read_text()) if args.hardware else {}
+        return beaglebone_backend(BeagleBoneConfig.from_mapping(data), homed=args.homed)
+    from .runtime.backends.serial import SerialConfig, serial_backend
+    data = json.loads(Path(args.hardware).read_text()) if args.hardware else {}
+    if args.port:
+        data["port"] = args.port
+    if "port" not in data:
+        from .runtime.errors import RuntimeConfigError
+        raise RuntimeConfigError("--backend serial needs --port (or a --hardware file with "
+                                 "\"port\")")
+    return serial_backend(SerialConfig.from_mapping(data), homed=args.homed)
+
+
+def _printer(stream: Any) -> Any:
+    tty = stream.isatty()
+    last = [-1.0]
+
+    def show(p: Any) -> None:
+        if not tty and p.t - last[0] < 1.0:
+            return
+        last[0] = p.t
+        line = (f"t {p.t:6.2f}/{p.duration:.2f} s  {p.mode:5s}  error {p.error * 1e3:+7.3f} mm  "
+                f"residual {p.residual * 1e3:+7.3f} mm  V {p.voltage:+6.2f}  [{p.state}]")
+        stream.write(("\r" + line) if tty else line + "\n")
+        stream.flush()
+    return show
+
+
+def _plot(log: Path, cpm: float, out: Path, title: str) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .runtime.scenario import read_columns
+    c = read_columns(log)
+    t = c["time"]
+    x = c["counts"] / cpm
+    fig, ax = plt.subplots(4, 1, sharex=True, figsize=(8, 8))
+    ax[0].plot(t, c["reference"] * 1e3, "--", label="reference")
+    ax[0].plot(t, x * 1e3, label="measured")
+    if "twin_position" in c:
+        ax[0].plot(t, c["twin_position"] * 1e3, ":", label="twin")
+    ax[0].set_ylabel("x [mm]")
+    ax[0].legend(loc="upper right")
+    ax[1].plot(t, (c["reference"] - x) * 1e3, label="tracking error")
+    if "residual" in c:
+        ax[1].plot(t, c["residual"] * 1e3, label="residual x - x_twin")
+    ax[1].set_ylabel("[mm]")
+    ax[1].legend(loc="upper right")
+    ax[2].plot(t, c["voltage"])
+    ax[2].set_ylabel("V [V]")
+    ax[3].step(t, c["mode"], where="post")
+    ax[3].set_yticks([0, 1, 2], ["stiff", "soft", "stop"])
+    ax[3].set_xlabel("time [s]")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+    ax[0].set_title(title)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def _summary(res: Any) -> str:
+    lines = [f"stopped by: {res.stopped_by}; {res.ticks} ticks; lifecycle: "
+             f"{res.lifecycle.state.value}"]
+    for t, trig, detail in res.faults:
+        lines.append(f"FAULT at {t:.3f} s: {trig.value}: {detail}")
+    for t, mode in res.switches:
+        lines.append(f"switch at {t:.3f} s -> {mode}")
+    for e in res.events:
+        lines.append(f"event at {e.t:.3f} s: {e.kind.value}"
+                     f"{' (' + e.fault.value + ')' if e.fault else ''} {e.detail}")
+    lines.append(res.jitter.table())
+    return "\n".join(lines)
+
+
+def _controllers(choice: str) -> tuple[dict[str, Any], bool, str]:
+    from .runtime.scenario import presets
+    ctl = presets()
+    if choice == "auto":
+        return ctl, True, "stiff"
+    return ctl, False, choice
+
+
+def _supervisor(ctls: dict[str, Any], threshold: float, every: int) -> Any:
+    try:                                  # the full supervisor, when available
+        from .supervisor import ThresholdSupervisor  # type: ignore[attr-defined]
+    except ImportError:
+        from .supervisor.threshold import ThresholdSupervisor
+    return ThresholdSupervisor(ctls, threshold=threshold, every=every)
+
+
+def _guarded(args: argparse.Namespace, argv: list[str]) -> int:
+    from .runtime.guard import run_guarded, safe_state_for
+    hw = args.hardware
+    if args.backend == "serial" and args.port and not hw:
+        import tempfile
+        fd, hw = tempfile.mkstemp(suffix=".json")
+        Path(hw).write_text(json.dumps({"port": args.port}))
+    cmd = [sys.executable, "-m", "stages.cli"] + argv + ["--no-guard"]
+    return run_guarded(cmd, safe_state_for(args.backend, hw),
+                       announce=lambda pid: print(f"guard: loop pid {pid}", flush=True))
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """``stage-twin run``."""
+    if args.backend != "sim" and not args.no_guard:
+        return _guarded(args, list(args.argv))
+    from .runtime.loop import LoopConfig, run_loop
+    from .runtime.safety import SafeAction
+    from .runtime.scenario import parse_trajectory
+    from .runtime.twin import Twin
+    ref = parse_trajectory(args.trajectory)
+    ctls, auto, initial = _controllers(args.controller)
+    backend = _backend(args)
+    try:
+        sup = _supervisor(ctls, args.threshold, args.supervisor_every)
+        cfg = LoopConfig(duration=args.duration, auto=auto, initial_mode=initial,
+                         supervisor_every=1, priority=args.priority,
+                         lock_memory=args.lock_memory, safe_action=SafeAction(args.safe_action))
+        log = Path(args.log)
+        print(f"stage-twin run: backend {backend.name}, trajectory {args.trajectory}, "
+              f"controller {args.controller}, {args.duration} s; log {log}", flush=True)
+        res = run_loop(backend, ctls, ref, cfg, supervisor=sup, twin=Twin(), log_path=log,
+                       metadata={"trajectory": args.trajectory, "controller": args.controller},
+                       progress=_printer(sys.stderr))
+    finally:
+        backend.close()
+    print(file=sys.stderr)
+    print(_summary(res))
+    png = _plot(log, backend.counts_per_metre, Path(args.out) / "run.png",
+                f"stage-twin run ({backend.name}, {args.controller})")
+    print(f"log: {log}\nplot: {png}")
+    return 0 if res.stopped_by in ("duration", "SIGINT", "SIGTERM") and not res.faults else 1
+
+
+def demo_command(args: argparse.Namespace) -> int:
+    """``stage-twin demo``: Fig. 8 / Table 3 on the simulated stage in real time."""
+    from .runtime.backends.sim import SimConfig, SimFaults, sim_backend
+    from .runtime.loop import LoopConfig, run_loop
+    from .runtime.scenario import Fig8, presets, read_columns, table3
+    from .runtime.twin import Twin
+    sc = Fig8()
+    ctls = presets()
+    backend = sim_backend(SimConfig(realtime=not args.fast,
+                                    faults=SimFaults(obstruction=sc.obstruction())))
+    out = Path(args.out)
+    log = out / "fig8.csv"
+    print(f"stage-twin demo: Fig. 8 on the simulated stage ({'real time' if not args.fast else 'fast'}"
+          f"): {sc.frequency} Hz sine of {sc.amplitude * 1e3:.1f} mm, stiff PD, wall at "
+          f"{sc.wall_position * 1e3:.1f} mm from {sc.t_on} s to {sc.t_off} s, threshold "
+          f"{sc.threshold * 1e3:.2f} mm at {1000 // sc.supervisor_every} Hz", flush=True)
+    try:
+        res = run_loop(backend, ctls, sc.reference(), LoopConfig(duration=sc.duration),
+                       supervisor=_supervisor(ctls, sc.threshold, sc.supervisor_every),
+                       twin=Twin(), log_path=log, metadata={"scenario": "Fig. 8"},
+                       progress=_printer(sys.stderr))
+    finally:
+        backend.close()
+    print(file=sys.stderr)
+    print(_summary(res))
+    tab = table3(read_columns(log), backend.counts_per_metre, sc.t_on)
+    print("\n" + tab.markdown())
+    png = _plot(log, backend.counts_per_metre, out / "fig8.png",
+                "Fig. 8: obstruction at 3.3 s, detection, stiff -> soft, recovery")
+    (out / "table3.md").write_text(tab.markdown() + "\n")
+    print(f"\nlog: {log}\nplot: {png}\ntable: {out / 'table3.md'}")
+    return 0 if not res.faults else 1
+
+
+def safe_stop_command(args: argparse.Namespace) -> int:
+    """``stage-twin safe-stop``: force the outputs safe (systemd ExecStopPost)."""
+    from .runtime.guard import safe_state_for
+    problem = safe_state_for(args.backend, args.hardware)()
+    if problem:
+        print(f"stage-twin safe-stop: {problem}", file=sys.stderr)
+        return 1
+    print(f"stage-twin safe-stop: {args.backend} outputs at zero duty")
+    return 0
+
+
+def add_commands(sub: Any, argv: list[str]) -> None:
+    """Register ``run``, ``demo`` and ``safe-stop`` on the ``stage-twin`` sub-parsers."""
+    r = sub.add_parser("run", help="run the stage at 1 kHz (sim, BeagleBone or serial)")
+    r.add_argument("--backend", default="sim", choices=("sim", "beaglebone", "serial"))
+    r.add_argument("--trajectory", default="sine:amplitude=1e-3,frequency=0.5",
+                   help="hold|step|sine|chirp[:key=value,...] in SI units "
+                        "(default sine:amplitude=1e-3,frequency=0.5)")
+    r.add_argument("--controller", default="auto", choices=("stiff", "soft", "auto"))
+    r.add_argument("--duration", type=float, default=10.0, help="[s] (default 10)")
+    r.add_argument("--log", default="out/run/run.csv", help="the stage-twin log v1 CSV")
+    r.add_argument("--out", default="out/run", help="folder of the plot")
+    r.add_argument("--fault", action="append", default=[],
+                   help=f"sim only, repeatable: {'|'.join(_FAULTS)}[:key=value,...]")
+    r.add_argument("--fast", action="store_true", help="sim: faster than real time")
+    r.add_argument("--hardware", help="JSON: BeagleBoneConfig fields or SerialConfig fields")
+    r.add_argument("--port", help="serial port (serial backend)")
+    r.add_argument("--homed", action="store_true",
+                   help="the encoder zero is the home position (enables soft travel limits)")
+    r.add_argument("--threshold", type=float, default=0.1e-3,
+                   help="supervisor threshold on |x - x_twin| [m] (default 1e-4)")
+    r.add_argument("--supervisor-every", type=int, default=20,
+                   help="supervisor comparison every N ticks (default 20: 50 Hz)")
+    r.add_argument("--safe-action", default="coast", choices=("coast", "brake"))
+    r.add_argument("--priority", type=int, help="SCHED_FIFO priority 1-99 when permitted")
+    r.add_argument("--lock-memory", action="store_true", help="mlockall when permitted")
+    r.add_argument("--no-guard", action="store_true",
+                   help="run without the guard process (beaglebone/serial)")
+    r.set_defaults(fn=run_command, argv=argv)
+    d = sub.add_parser("demo", help="Fig. 8 / Table 3 on the simulated stage in real time")
+    d.add_argument("--out", default="out/demo", help="folder for the log, plot and table")
+    d.add_argument("--fast", action="store_true", help="faster than real time")
+    d.set_defaults(fn=demo_command)
+    s = sub.add_parser("safe-stop", help="force the hardware outputs to zero duty")
+    s.add_argument("--backend", default="beaglebone", choices=("beaglebone", "serial"))
+    s.add_argument("--hardware", help="the hardware JSON used by run")
+    s.set_defaults(fn=safe_stop_command)

@@ -1,0 +1,174 @@
+"""Run settings shared by ``stage-twin run`` and ``stage-twin demo``: trajectories, controller
+presets, the paper's Fig. 8 scenario and its Table 3 figures from a run's log.
+
+Choices the paper leaves open (``../shared/paper/TARGETS.md``), made here and documented in
+``docs/runtime.md``: the stiff controller is PD ``kp = 1e5 V/m`` (the paper's K = 0.1 V/um),
+``kd = 3800 V*s/m``; the soft one PD ``kp = 3.1e4 V/m`` (16.77 V at 0.535 mm, Table 3), no
+derivative term; the Fig. 8 sine is 2.5 mm at 0.5 Hz; the obstruction a rigid wall at -2.0 mm
+(blocking negative motion) from 3.3 s to 4.3 s; the detector the paper's: ``|x - x_twin|``
+against 0.1 mm at 50 Hz.
+
+Examples
+--------
+>>> ref = parse_trajectory("sine:amplitude=1e-3,frequency=0.5")
+>>> round(ref(0.5) * 1e3, 6)
+1.0
+>>> parse_trajectory("step:amplitude=2e-3,t=0.1")(0.2)
+0.002
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Mapping
+
+import numpy as np
+
+from ..control import PDController
+from ..obstruction import Obstruction, Wall
+from .errors import RuntimeConfigError
+
+__all__ = ["parse_trajectory", "parse_options", "presets", "Fig8", "table3", "read_columns",
+           "Table3"]
+
+_TRAJ = {
+    "hold": {"position": 0.0},
+    "step": {"amplitude": 1e-3, "t": 0.0},
+    "sine": {"amplitude": 1e-3, "frequency": 0.5, "offset": 0.0},
+    "chirp": {"amplitude": 1e-3, "f0": 0.5, "f1": 2.0, "duration": 25.0},
+}
+
+
+def parse_options(spec: str, allowed: Mapping[str, float], what: str) -> dict[str, float]:
+    """``"key=value,key=value"`` -> floats, keys checked against ``allowed`` (never evaluated)."""
+    out = dict(allowed)
+    if not spec:
+        return out
+    for item in spec.split(","):
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or key not in allowed:
+            raise RuntimeConfigError(f"{what}: {item!r} is not one of "
+                                     f"{', '.join(f'{k}=...' for k in allowed)}")
+        try:
+            v = float(value)
+        except ValueError:
+            raise RuntimeConfigError(f"{what}: {key}={value!r} is not a number (SI units: m, "
+                                     "Hz, s)") from None
+        if not math.isfinite(v):
+            raise RuntimeConfigError(f"{what}: {key} must be finite, got {value!r}")
+        out[key] = v
+    return out
+
+
+def parse_trajectory(spec: str) -> Callable[[float], float]:
+    """A reference ``r(t)`` [m] from ``NAME[:key=value,...]`` (SI units).
+
+    ``hold:position=0``, ``step:amplitude=1e-3,t=0``, ``sine:amplitude=1e-3,frequency=0.5,
+    offset=0``, ``chirp:amplitude=1e-3,f0=0.5,f1=2,duration=25`` (linear sweep, Fig. 4).
+    """
+    name, _, opts = spec.partition(":")
+    name = name.strip()
+    if name not in _TRAJ:
+        raise RuntimeConfigError(f"trajectory {name!r} is unknown; use one of "
+                                 f"{', '.join(_TRAJ)} (e.g. 'sine:amplitude=1e-3,frequency=0.5')")
+    o = parse_options(opts, _TRAJ[name], f"trajectory {name}")
+    if name == "hold":
+        pos = o["position"]
+        return lambda t: pos
+    if name == "step":
+        a, t_step = o["amplitude"], o["t"]
+        return lambda t: a if t >= t_step else 0.0
+    if name == "sine":
+        a, w, off = o["amplitude"], 2 * math.pi * o["frequency"], o["offset"]
+        return lambda t: off + a * math.sin(w * t)
+    a, f0, f1, dur = o["amplitude"], o["f0"], o["f1"], o["duration"]
+    k = (f1 - f0) / dur
+    return lambda t: a * math.sin(2 * math.pi * (f0 * t + 0.5 * k * t * t))
+
+
+def presets(dt: float = 1e-3) -> dict[str, PDController]:
+    """The stiff and soft controllers (see the module docstring for the choice)."""
+    return {"stiff": PDController(kp=1e5, kd=3800.0, dt=dt),
+            "soft": PDController(kp=3.1e4, kd=0.0, dt=dt)}
+
+
+@dataclass(frozen=True)
+class Fig8:
+    """The paper's Fig. 8: 0.5 Hz sine, stiff tracking, obstruction at 3.3 s, switch to soft.
+
+    Attributes are SI: amplitude [m], frequency [Hz], wall position [m], times [s], threshold [m].
+    """
+
+    amplitude: float = 2.5e-3
+    frequency: float = 0.5
+    wall_position: float = -2.0e-3
+    wall_side: int = -1
+    t_on: float = 3.3
+    t_off: float = 4.3
+    duration: float = 8.0
+    threshold: float = 0.1e-3
+    supervisor_every: int = 20
+
+    def reference(self) -> Callable[[float], float]:
+        return parse_trajectory(f"sine:amplitude={self.amplitude},frequency={self.frequency}")
+
+    def obstruction(self) -> Obstruction:
+        return Obstruction(wall=Wall(position=self.wall_position, side=self.wall_side,
+                                     t_on=self.t_on, t_off=self.t_off))
+
+
+def read_columns(path: str | Path) -> dict[str, np.ndarray]:
+    """All columns of a runtime log by name (units dropped), as float arrays."""
+    with open(path, newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
+    if len(rows) < 2:
+        raise RuntimeConfigError(f"{path}: no data rows")
+    names = [c.split("[")[0].strip() for c in rows[0]]
+    data = np.array(rows[1:], dtype=float)
+    return {n: data[:, i] for i, n in enumerate(names)}
+
+
+@dataclass(frozen=True)
+class Table3:
+    """Table 3 of a run: max tracking error [m] and peak voltage [V] per mode, detection delay."""
+
+    stiff_error: float
+    stiff_peak: float
+    soft_error: float
+    soft_peak: float
+    detection_delay: float
+
+    def markdown(self) -> str:
+        ratio = self.soft_peak / self.stiff_peak * 100 if self.stiff_peak else math.nan
+        rows = [("stiff: max tracking error [mm]", "0.051", f"{self.stiff_error * 1e3:.3f}"),
+                ("stiff: peak voltage [V]", "24", f"{self.stiff_peak:.2f}"),
+                ("soft: max tracking error [mm]", "0.535", f"{self.soft_error * 1e3:.3f}"),
+                ("soft: peak voltage [V]", "16.77", f"{self.soft_peak:.2f}"),
+                ("soft / stiff peak voltage [%]", "69.86", f"{ratio:.2f}"),
+                ("detection delay [s]", "0.095", f"{self.detection_delay:.3f}")]
+        w = max(len(r[0]) for r in rows)
+        out = [f"| {'Table 3':<{w}} | paper | this run |", f"|{'-' * (w + 2)}|-------|----------|"]
+        out += [f"| {a:<{w}} | {b:>5} | {c:>8} |" for a, b, c in rows]
+        return "\n".join(out)
+
+
+def table3(cols: Mapping[str, np.ndarray], counts_per_metre: float, t_obstruction: float,
+           t_settle: float = 1.0) -> Table3:
+    """Table 3's figures from a log: stiff error before the obstruction (after ``t_settle``),
+    stiff peak voltage until the first switch, soft error and peak voltage while soft."""
+    t, mode = cols["time"], cols["mode"]
+    err = np.abs(cols["reference"] - cols["counts"] / counts_per_metre)
+    v = np.abs(cols["voltage"])
+    soft = np.flatnonzero(mode == 1)
+    t_switch = t[soft[0]] if soft.size else math.inf
+    pre = (t >= t_settle) & (t < t_obstruction) & (mode == 0)
+    stiff = (mode == 0) & (t < t_switch)
+    return Table3(float(err[pre].max()) if pre.any() else math.nan,
+                  float(v[stiff].max()) if stiff.any() else math.nan,
+                  float(err[soft].max()) if soft.size else math.nan,
+                  float(v[soft].max()) if soft.size else math.nan,
+                  float(t_switch - t_obstruction))
