@@ -199,7 +199,7 @@ def run_command(args: argparse.Namespace) -> int:
     if args.backend != "sim" and not args.no_guard:
         return _guarded(args, list(args.argv))
     from .runtime.loop import LoopConfig, run_loop
-    from .runtime.safety import SafeAction
+    from .runtime.safety import SafeAction, SafetyLimits
     from .runtime.scenario import parse_trajectory
     from .runtime.twin import Twin
     ref = parse_trajectory(args.trajectory)
@@ -207,8 +207,10 @@ def run_command(args: argparse.Namespace) -> int:
     backend = _backend(args)
     try:
         sup = _supervisor(ctls, args.threshold, args.supervisor_every)
+        limits = SafetyLimits(max_overruns=args.max_overruns, watchdog=args.watchdog,
+                              following_error=args.following_error)
         cfg = LoopConfig(duration=args.duration, auto=auto, initial_mode=initial,
-                         supervisor_every=1, priority=args.priority,
+                         supervisor_every=1, priority=args.priority, limits=limits,
                          lock_memory=args.lock_memory, safe_action=SafeAction(args.safe_action))
         log = Path(args.log)
         print(f"stage-twin run: backend {backend.name}, trajectory {args.trajectory}, "
@@ -294,6 +296,12 @@ def add_commands(sub: Any, argv: list[str]) -> None:
     r.add_argument("--supervisor-every", type=int, default=20,
                    help="supervisor comparison every N ticks (default 20: 50 Hz)")
     r.add_argument("--safe-action", default="coast", choices=("coast", "brake"))
+    r.add_argument("--max-overruns", type=int, default=50,
+                   help="missed deadlines allowed per 1000 ticks before a fault (default 50)")
+    r.add_argument("--watchdog", type=float, default=20e-3,
+                   help="longest gap between two commands [s] (default 0.02)")
+    r.add_argument("--following-error", type=float, default=3e-3,
+                   help="following-error limit [m] (default 3e-3)")
     r.add_argument("--priority", type=int, help="SCHED_FIFO priority 1-99 when permitted")
     r.add_argument("--lock-memory", action="store_true", help="mlockall when permitted")
     r.add_argument("--no-guard", action="store_true",

@@ -75,9 +75,9 @@ def serve_serial(master: int, stage: SimStage, *, duration: float, deadman: floa
                 continue
             duty, enable, brake = unpack_command(fr.payload)
             last_cmd = now
+            was_tripped, tripped = tripped, False
             if enable:
                 stage.enabled = True
-                tripped = False
             if not enable or stage.fault() is not None:
                 stage.coast()
                 stage.enabled = bool(enable)
@@ -91,7 +91,7 @@ def serve_serial(master: int, stage: SimStage, *, duration: float, deadman: floa
             n_status += 1
             if drop_every and n_status % drop_every == 0:
                 continue
-            flags = (FLAG_DRIVER_FAULT if stage.fault() else 0) | (FLAG_DEADMAN if tripped
+            flags = (FLAG_DRIVER_FAULT if stage.fault() else 0) | (FLAG_DEADMAN if was_tripped
                                                                     else 0)
             seq = (seq + 1) & 0xFF
             frame = bytearray(encode(STATUS, seq, pack_status(

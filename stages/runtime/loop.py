@@ -240,8 +240,8 @@ def make_safe(backend: Backend, action: SafeAction = SafeAction.COAST) -> str:
         return f"{type(exc).__name__}: {exc}"
 
 
-def _controllers(controllers: Mapping[Any, Controller]) -> dict[str, Controller]:
-    out: dict[str, Controller] = {}
+def _controllers(controllers: Mapping[Any, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
     for k, c in controllers.items():
         name = k.value if isinstance(k, Mode) else str(k)
         if name not in ("stiff", "soft"):
@@ -281,7 +281,7 @@ def _latch(life: Lifecycle, faults: list[tuple[float, Trigger, str]], trig: Trig
     return life.fault(trig, detail, t)
 
 
-def run_loop(backend: Backend, controllers: Mapping[Any, Controller],
+def run_loop(backend: Backend, controllers: Mapping[Any, Any],
              reference: Callable[[float], float], config: LoopConfig, *,
              supervisor: Supervisor | None = None, twin: Twin | None = None,
              log_path: str | Path | None = None, metadata: Mapping[str, str] | None = None,
@@ -351,7 +351,7 @@ def run_loop(backend: Backend, controllers: Mapping[Any, Controller],
     exc_text = ""
     position = math.nan
     prev_counts: int | None = None
-    prev_t = 0.0
+    hist: deque[tuple[float, int]] = deque(maxlen=max(2, int(round(0.01 / dt)) + 1))
     applied = 0.0
     last_cmd = None
     fault_bits = 0
@@ -410,9 +410,10 @@ def run_loop(backend: Backend, controllers: Mapping[Any, Controller],
                     current = cur.read() if cur is not None else None
                     pressed = estop.pressed() if estop is not None else False
                     drv_fault = drive.fault()
-                    speed = 0.0 if prev_counts is None or t <= prev_t else \
-                        (counts - prev_counts) / cpm / (t - prev_t)
-                    prev_counts, prev_t = counts, t
+                    hist.append((t, counts))           # speed over the last 10 ms
+                    t_a, c_a = hist[0]
+                    speed = 0.0 if t <= t_a else (counts - c_a) / cpm / (t - t_a)
+                    prev_counts = counts
                     r = float(reference(t))
                     if life.armed:
                         c0 = perf()

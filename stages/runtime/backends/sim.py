@@ -193,6 +193,7 @@ class SimStage:
         self._wrap = WrapCounter(32, max_jump=2000)
         self._wrap_state: WrapState | None = None
         self._last_raw = 0
+        self._read_ticks = 0
         self.closed = False
 
     # ---------------------------------------------------------------- time
@@ -302,11 +303,15 @@ class SimStage:
             raw = self._last_raw
         self._last_raw = raw
         if self._wrap_state is None:
+            self._read_ticks = self.ticks
             self._wrap_state = self._wrap.start(raw, counts)
             return EncoderReading(t, counts)
-        value, jump, self._wrap_state = self._wrap.update(self._wrap_state, raw)
-        return EncoderReading(t, value, f"encoder jump of {value - counts} counts in one tick"
-                              if jump else None)
+        before = self._wrap_state.counts
+        ticks = max(1, self.ticks - self._read_ticks)
+        self._read_ticks = self.ticks
+        value, jump, self._wrap_state = self._wrap.update(self._wrap_state, raw, ticks)
+        return EncoderReading(t, value, f"encoder jumped {value - before:+d} counts in {ticks} "
+                              "tick(s)" if jump else None)
 
     def read_current(self) -> float:
         return self.x[self._ii] + (self._rng.gauss(0.0, self.config.current_noise)
