@@ -6,7 +6,7 @@ A separate program (process) standing in for the hardware, for tests and demos:
   the protocol of :mod:`.backends.protocol` as the microcontroller would: one ``STATUS`` per
   valid ``COMMAND``, a dead-man timeout that zeroes the duty, and optional faults of the link:
   ``--corrupt-every N`` (flip a byte of every N-th status), ``--drop-every N`` (do not send
-  every N-th status), ``--silent-after T`` (stop answering after T seconds);
+  every N-th status), ``--silent-after T`` (stop answering T seconds after the first command);
 * ``sysfs``: every millisecond reads the fake PWM files (``duty_cycle``, ``period``,
   ``enable``) and the INA/INB GPIO files under ``--root`` and writes the raw 32-bit count to the
   fake counter (starting at ``--count0``, e.g. just below 2**32 to cross the wrap).
@@ -57,6 +57,7 @@ def serve_serial(master: int, stage: SimStage, *, duration: float, deadman: floa
     tripped = False
     n_status = 0
     seq = 0
+    t_first: float | None = None
     while clock.now() - t0 < duration:
         r, _, _ = select.select([master], [], [], 1e-3)
         now = clock.now()
@@ -86,7 +87,8 @@ def serve_serial(master: int, stage: SimStage, *, duration: float, deadman: floa
             else:
                 stage.set_duty(duty)
             reading = stage.read_encoder()
-            if silent_after is not None and now - t0 >= silent_after:
+            t_first = now if t_first is None else t_first
+            if silent_after is not None and now - t_first >= silent_after:
                 continue
             n_status += 1
             if drop_every and n_status % drop_every == 0:

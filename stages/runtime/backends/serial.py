@@ -159,6 +159,7 @@ class SerialLink:
         self.wrap = WrapCounter(32, config.max_jump)
         self.wstate: WrapState | None = None
         self._sent_seq: int | None = None
+        self._t_dev = 0.0
 
     # ------------------------------------------------------------------ link
     def send(self, duty: float, brake: bool = False) -> None:
@@ -236,13 +237,18 @@ class SerialLink:
                                 f"{self.config.link_timeout * 1e3:.1f} ms): silent or "
                                 "disconnected peer", "watchdog")
         raw = self.status.count
+        t_dev = self.status.time
         if self.wstate is None:
-            self.wstate = self.wrap.start(raw)
+            self.wstate, self._t_dev = self.wrap.start(raw), t_dev
             return EncoderReading(now, 0)
         before = self.wstate.counts
-        counts, jump, self.wstate = self.wrap.update(self.wstate, raw)
-        return EncoderReading(now, counts, f"encoder jumped {counts - before:+d} counts in one "
-                              "tick" if jump else None)
+        # the plausible move scales with the device time between the two readings
+        elapsed = (t_dev - self._t_dev) % 4294.967296
+        ticks = max(1, int(round(elapsed / 1e-3)))
+        self._t_dev = t_dev
+        counts, jump, self.wstate = self.wrap.update(self.wstate, raw, ticks)
+        return EncoderReading(now, counts, f"encoder jumped {counts - before:+d} counts in "
+                              f"{ticks} tick(s)" if jump else None)
 
     def read_current(self) -> float:
         return self.status.current if self.status is not None else 0.0

@@ -1,0 +1,177 @@
+"""The runtime against separate plant-emulator processes, in real time (timing not asserted):
+the beaglebone backend on a fake sysfs tree driven by the emulator, killed with SIGKILL under the
+guard; the serial backend over a pseudo-terminal with corrupted and lost frames, a silent peer
+and the device's dead-man timeout."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+import tty
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stages import PDController
+from stages.logs import read_log
+from stages.runtime import LoopConfig, SafetyLimits, Trigger, run_loop
+from stages.runtime.backends.faketree import make_fake_tree
+from stages.runtime.backends.protocol import COMMAND, FLAG_DEADMAN, encode, pack_command
+from stages.runtime.backends.serial import SerialConfig, serial_backend
+from stages.runtime.scenario import read_columns
+
+ROOT = Path(__file__).resolve().parent.parent
+CPM = 2.1e7
+# the CI machine is shared: deadlines will be missed; these runs test behaviour, not timing
+RELAXED = SafetyLimits(max_overruns=10 ** 6, watchdog=1.0)
+
+
+def emulator(*args: str) -> tuple[subprocess.Popen[str], str]:
+    proc = subprocess.Popen([sys.executable, "-m", "stages.runtime.emulator", *args],
+                            cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    line = proc.stdout.readline().strip()
+    return proc, line
+
+
+def stop(proc: subprocess.Popen[str]) -> None:
+    if proc.poll() is None:
+        proc.kill()
+    proc.wait(timeout=30)
+
+
+def sine(a: float = 1e-3, f: float = 1.0):  # type: ignore[no-untyped-def]
+    return lambda t: a * math.sin(2 * math.pi * f * t)
+
+
+def tracking_ok(cols: dict[str, np.ndarray], t_from: float = 0.5) -> None:
+    t = cols["time"]
+    x = cols["counts"] / CPM
+    r = cols["reference"]
+    keep = t > t_from
+    assert keep.sum() > 200
+    assert np.corrcoef(x[keep], r[keep])[0, 1] > 0.95          # the stage follows the sine
+    assert np.sqrt(np.mean((r[keep] - x[keep]) ** 2)) < 0.3e-3
+
+
+def test_sysfs_emulator_loop_and_guard_after_sigkill(tmp_path: Path) -> None:
+    raw0 = 2 ** 32 - 2000                                        # crosses the wrap at once
+    root = make_fake_tree(tmp_path / "root", count=raw0)
+    hw = tmp_path / "hw.json"
+    hw.write_text(json.dumps({"root": str(root), "gpio": "sysfs"}))
+    log = tmp_path / "run.csv"
+    emu, ready = emulator("sysfs", "--root", str(root), "--count0", str(raw0),
+                          "--duration", "120")
+    assert ready == "ready"
+    guard = subprocess.Popen(
+        [sys.executable, "-m", "stages.cli", "run", "--backend", "beaglebone", "--hardware",
+         str(hw), "--trajectory", "sine:amplitude=1e-3,frequency=1", "--controller", "stiff",
+         "--duration", "60", "--log", str(log), "--out", str(tmp_path),
+         "--max-overruns", "1000000", "--watchdog", "1"],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        assert guard.stdout is not None
+        line = guard.stdout.readline()
+        assert line.startswith("guard: loop pid ")
+        pid = int(line.split()[-1])
+        duty = root / "sys/class/pwm/pwmchip4/pwm0/duty_cycle"
+        deadline = time.monotonic() + 90
+        rows = 0
+        while time.monotonic() < deadline:                  # about 3 s of the loop
+            time.sleep(0.2)
+            if log.exists():
+                rows = sum(1 for ln in log.read_text().splitlines() if ln[:1].isdigit())
+                if rows >= 3000:
+                    break
+        assert rows >= 3000
+        duties = set()
+        for _ in range(20):
+            duties.add(duty.read_text())
+            time.sleep(0.01)
+        assert duties != {"0\n"}                           # the loop is driving the bridge
+        os.kill(pid, signal.SIGKILL)
+        rc = guard.wait(timeout=60)
+    finally:
+        if guard.poll() is None:
+            guard.kill()
+        stop(emu)
+    assert rc != 0
+    assert duty.read_text() == "0\n"                        # the guard forced zero duty
+    gpio = root / "sys/class/gpio"
+    assert (gpio / "gpio48/value").read_text() == (gpio / "gpio49/value").read_text() == "0\n"
+    # the log survived SIGKILL up to the last chunk and is readable by the project's reader
+    assert read_log(log).n >= 3000
+    cols = read_columns(log)
+    tracking_ok(cols)
+    assert cols["counts"].max() > 15000                     # raw went past 2**32 and back to 0
+    assert not cols["faults"].any()
+
+
+def test_serial_over_a_pty_with_corrupted_and_lost_frames(tmp_path: Path) -> None:
+    emu, line = emulator("serial", "--corrupt-every", "7", "--drop-every", "13",
+                         "--duration", "120")
+    try:
+        assert line.startswith("pty: /dev/")
+        port = line.split()[1]
+        be = serial_backend(SerialConfig(port=port, link_timeout=0.5))
+        link = be.drive
+        link.port.write(b"\xa5\x5a\x01\x05\x03noise\xa5\x5a")      # type: ignore[attr-defined]
+        log = tmp_path / "serial.csv"
+        res = run_loop(be, {"stiff": PDController(kp=1e5, kd=3800.0)}, sine(),
+                       LoopConfig(duration=2.0, limits=RELAXED), log_path=log)
+        assert not res.faults, res.faults
+        assert link.parser.bad_frames > 0                    # type: ignore[attr-defined]
+        assert link.lost > 0                                 # type: ignore[attr-defined]
+        tracking_ok(read_columns(log))
+        # the device's dead-man: enable at half duty, then go quiet for 150 ms
+        link.enabled = True                                  # type: ignore[attr-defined]
+        link.set_duty(0.5)
+        link.read_encoder()
+        time.sleep(0.15)
+        link.set_duty(0.0)
+        link.read_encoder()
+        assert link.status.flags & FLAG_DEADMAN              # type: ignore[attr-defined]
+        be.close()
+        # a frame with a bad CRC gets no answer; the next good one does
+        fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
+        tty.setraw(fd)
+        while select.select([fd], [], [], 0.2)[0]:           # answers still in the pty
+            os.read(fd, 4096)
+        good = encode(COMMAND, 1, pack_command(0.0, enable=False))
+        bad = bytearray(good)
+        bad[6] ^= 0x01
+        os.write(fd, bytes(bad))
+        r, _, _ = select.select([fd], [], [], 0.3)
+        assert not r
+        os.write(fd, good)
+        r, _, _ = select.select([fd], [], [], 5.0)
+        assert r and os.read(fd, 64)[:2] == b"\xa5\x5a"
+        os.close(fd)
+    finally:
+        stop(emu)
+
+
+def test_serial_silent_peer_is_a_watchdog_fault(tmp_path: Path) -> None:
+    emu, line = emulator("serial", "--silent-after", "0.8", "--duration", "120")
+    try:
+        be = serial_backend(SerialConfig(port=line.split()[1], link_timeout=0.05))
+        log = tmp_path / "silent.csv"
+        res = run_loop(be, {"stiff": PDController(kp=1e5, kd=3800.0)}, sine(),
+                       LoopConfig(duration=5.0, limits=RELAXED, stop_on_fault=False),
+                       log_path=log)
+        be.close()
+    finally:
+        stop(emu)
+    assert res.faults and res.faults[0][1] is Trigger.WATCHDOG
+    assert "no valid status from the device" in res.faults[0][2]
+    cols = read_columns(log)
+    after = cols["time"] >= res.faults[0][0]
+    assert after.any() and (cols["voltage"][after] == 0).all() and (cols["mode"][after] == 2).all()
+    assert read_log(log).n == res.ticks
