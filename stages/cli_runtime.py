@@ -4,7 +4,7 @@
 
     stage-twin run --backend sim|beaglebone|serial --trajectory sine:amplitude=1e-3,frequency=0.5
                    --controller stiff|soft|auto --duration 10 [--log out/run/run.csv]
-                   [--hardware hw.json] [--port /dev/ttyACM0] [--fault obstruction:t=3.3,...]
+                   [--hardware hw.json] [--port /dev/ttyACM0] [--fault wall:t=3.3,gap=0,...]
     stage-twin demo [--out out/demo] [--fast]
     stage-twin safe-stop --backend beaglebone --hardware hw.json
 
@@ -28,60 +28,64 @@ from .errors import StageError
 __all__ = ["add_commands", "run_command", "demo_command"]
 
 _FAULTS = {
-    "obstruction": {"t": 3.3, "t_off": math.inf, "position": -2e-3, "side": -1.0},
-    "load": {"t": 1.0, "force": 200.0},
-    "friction": {"t": 1.0, "scale": 1.5},
+    "wall": {"t": 3.3, "t_off": math.inf, "position": math.nan, "gap": math.nan, "side": 1.0},
+    "load": {"t": 1.0, "t_off": math.inf, "force": 200.0},
+    "friction": {"t": 1.0, "t_off": math.inf, "scale": 1.5, "ramp": 0.0},
     "supply": {"t": 1.0, "t_off": math.inf, "volts": 12.0},
     "driver": {"t": 1.0, "t_off": math.inf},
     "direction": {"t": 1.0, "t_off": math.inf, "sign": 1.0},
+    "lost-counts": {"t": 1.0, "t_off": math.inf, "offset": -500.0},
     "encoder-spike": {"t": 1.0, "counts": 50000.0},
     "encoder-stuck": {"t": 1.0, "t_off": math.inf},
     "estop": {"t": 1.0},
 }
 
 
-def _sim_faults(specs: list[str]) -> Any:
-    from .obstruction import FrictionChange, Obstruction, Wall
-    from .runtime.backends.sim import SimFaults
+def _sim_faults(specs: list[str]) -> tuple[tuple[Any, ...], float | None]:
+    """``--fault`` specs -> faults of :mod:`stages.faults` (and the e-stop time)."""
+    from . import faults as F
+    from .obstruction import Wall
     from .runtime.errors import RuntimeConfigError
     from .runtime.scenario import parse_options
-    kw: dict[str, Any] = {}
-    wall = load = change = None
+    out: list[Any] = []
+    estop = None
     for spec in specs:
         name, _, opts = spec.partition(":")
         if name not in _FAULTS:
             raise RuntimeConfigError(f"--fault {name!r} is unknown; use one of "
                                      f"{', '.join(_FAULTS)}")
         o = parse_options(opts, _FAULTS[name], f"--fault {name}")
-        if name == "obstruction":
-            wall = Wall(position=o["position"], side=int(o["side"]), t_on=o["t"],
-                        t_off=o["t_off"])
+        on = {"t_on": o["t"], "t_off": o.get("t_off", math.inf)}
+        if name == "wall":
+            where = ({"position": o["position"]} if not math.isnan(o["position"]) else
+                     {"gap": 0.0 if math.isnan(o["gap"]) else o["gap"]})
+            out.append(F.WallFault(Wall(side=int(o["side"]), **where, **on)))
         elif name == "load":
-            t1, force = o["t"], o["force"]
-            load = (lambda t, t1=t1, f=force: f if t >= t1 else 0.0)
+            out.append(F.LoadStep(force=o["force"], **on))
         elif name == "friction":
-            change = FrictionChange(o["t"], o["scale"])
+            out.append(F.FrictionIncrease(scale=o["scale"], ramp=o["ramp"], **on))
         elif name == "supply":
-            kw["supply"] = (o["t"], o["t_off"], o["volts"])
+            out.append(F.SupplySag(volts=o["volts"], **on))
         elif name == "driver":
-            kw["driver_fault"] = (o["t"], o["t_off"])
+            out.append(F.DriverFault(**on))
         elif name == "direction":
-            kw["direction_failure"] = (o["t"], o["t_off"], int(o["sign"]))
+            out.append(F.BridgeDirectionFailure(direction=int(o["sign"]), **on))
+        elif name == "lost-counts":
+            out.append(F.LostCounts(offset=int(o["offset"]), **on))
         elif name == "encoder-spike":
-            kw["encoder_spike"] = (o["t"], int(o["counts"]))
+            out.append(F.EncoderSpike.at(o["t"], jump=int(o["counts"])))
         elif name == "encoder-stuck":
-            kw["encoder_stuck"] = (o["t"], o["t_off"])
+            out.append(F.EncoderStuck(**on))
         else:
-            kw["estop"] = o["t"]
-    if wall or load or change:
-        kw["obstruction"] = Obstruction(wall=wall, load=load, friction_change=change)
-    return SimFaults(**kw)
+            estop = o["t"]
+    return tuple(out), estop
 
 
 def _backend(args: argparse.Namespace) -> Any:
     if args.backend == "sim":
         from .runtime.backends.sim import SimConfig, sim_backend
-        return sim_backend(SimConfig(realtime=not args.fast, faults=_sim_faults(args.fault)))
+        faults, estop = _sim_faults(args.fault)
+        return sim_backend(SimConfig(realtime=not args.fast, faults=faults, estop=estop))
     if args.fault:
         from .runtime.errors import RuntimeConfigError
         raise RuntimeConfigError("--fault injects faults into the simulated stage only "
@@ -230,14 +234,13 @@ def run_command(args: argparse.Namespace) -> int:
 
 def demo_command(args: argparse.Namespace) -> int:
     """``stage-twin demo``: Fig. 8 / Table 3 on the simulated stage in real time."""
-    from .runtime.backends.sim import SimConfig, SimFaults, sim_backend
+    from .runtime.backends.sim import SimConfig, sim_backend
     from .runtime.loop import LoopConfig, run_loop
-    from .runtime.scenario import Fig8, presets, read_columns, table3
+    from .runtime.scenario import Fig8, read_columns, table3
     from .runtime.twin import Twin
     sc = Fig8()
-    ctls = presets()
-    backend = sim_backend(SimConfig(realtime=not args.fast,
-                                    faults=SimFaults(obstruction=sc.obstruction())))
+    ctls = sc.controllers()
+    backend = sim_backend(SimConfig(realtime=not args.fast, faults=sc.fault()))
     out = Path(args.out)
     log = out / "fig8.csv"
     print(f"stage-twin demo: Fig. 8 on the simulated stage ({'real time' if not args.fast else 'fast'}"

@@ -8,12 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from stages import Obstruction, PDController, Wall
+from stages import PDController, Wall
 from stages.control import Measurement
+from stages.faults import DriverFault, EncoderSpike, EncoderStuck, WallFault
 from stages.logs import read_log
 from stages.runtime import (Backend, Lifecycle, LifecycleError, LoopConfig, SafetyLimits,
                             Trigger, run_loop)
-from stages.runtime.backends.sim import SimConfig, SimFaults, sim_backend
+from stages.runtime.backends.sim import SimConfig, sim_backend
 from stages.runtime.safety import TRIGGER_BITS
 from stages.runtime.scenario import read_columns
 from stages.supervisor import FaultClass, Mode, Verdict
@@ -27,10 +28,10 @@ def sine(a: float = 1e-3, f: float = 1.0):  # type: ignore[no-untyped-def]
     return lambda t: a * math.sin(2 * math.pi * f * t)
 
 
-def run(tmp_path: Path, *, faults: SimFaults = SimFaults(), ref=sine(),  # type: ignore[no-untyped-def]
+def run(tmp_path: Path, *, faults=(), estop=None, ref=sine(),  # type: ignore[no-untyped-def]
         limits: SafetyLimits = SafetyLimits(), duration: float = 0.6, controllers=PD,
         backend: Backend | None = None, **kw):
-    be = backend or sim_backend(SimConfig(realtime=False, faults=faults))
+    be = backend or sim_backend(SimConfig(realtime=False, faults=faults, estop=estop))
     cfg = LoopConfig(duration=duration, limits=limits, stop_on_fault=False)
     log = tmp_path / "run.csv"
     res = run_loop(be, controllers, ref, cfg, log_path=log, **kw)
@@ -75,13 +76,13 @@ def test_nominal_run_has_no_fault_and_tracks(tmp_path: Path) -> None:
     assert be.drive.duty == 0.0                               # safe after the run
 
 
-@pytest.mark.parametrize("faults, trigger", [
-    (SimFaults(estop=0.2), Trigger.ESTOP),
-    (SimFaults(driver_fault=(0.2, 0.25)), Trigger.DRIVER_FAULT),   # latched after it clears
-    (SimFaults(encoder_spike=(0.2, 40000)), Trigger.ENCODER),
+@pytest.mark.parametrize("faults, estop, trigger", [
+    ((), 0.2, Trigger.ESTOP),
+    (DriverFault(t_on=0.2, t_off=0.25), None, Trigger.DRIVER_FAULT),   # latched after it clears
+    (EncoderSpike.at(0.2, jump=40000), None, Trigger.ENCODER),
 ])
-def test_injected_faults(tmp_path: Path, faults: SimFaults, trigger: Trigger) -> None:
-    be, res, cols, log = run(tmp_path, faults=faults)
+def test_injected_faults(tmp_path: Path, faults, estop, trigger: Trigger) -> None:  # type: ignore[no-untyped-def]
+    be, res, cols, log = run(tmp_path, faults=faults, estop=estop)
     t_f = assert_safe_and_latched(res, cols, log, trigger)
     assert abs(t_f - 0.2) <= 1.5e-3
     assert be.drive.duty == 0.0
@@ -89,7 +90,7 @@ def test_injected_faults(tmp_path: Path, faults: SimFaults, trigger: Trigger) ->
 
 def test_following_error(tmp_path: Path) -> None:
     # a stuck counter: the loop believes the carriage stands still while the reference moves
-    _, res, cols, log = run(tmp_path, faults=SimFaults(encoder_stuck=(0.1, 9.0)),
+    _, res, cols, log = run(tmp_path, faults=EncoderStuck(t_on=0.1),
                             limits=SafetyLimits(following_error=0.5e-3, max_speed=None,
                                                 stall_voltage=None))
     t_f = assert_safe_and_latched(res, cols, log, Trigger.FOLLOWING_ERROR)
@@ -113,7 +114,7 @@ def test_overcurrent_overspeed_stall(tmp_path: Path) -> None:
                             limits=SafetyLimits(max_speed=5e-3, following_error=None))
     t_f = assert_safe_and_latched(res, cols, log, Trigger.OVERSPEED)
     assert t_f < 0.1                                # 24 V reaches 5 mm/s within tens of ms
-    wall = SimFaults(obstruction=Obstruction(wall=Wall(position=0.2e-3)))
+    wall = WallFault(Wall(position=0.2e-3))
     _, res, cols, log = run(tmp_path, faults=wall, ref=lambda t: 2e-3,
                             limits=SafetyLimits(stall_time=0.2, following_error=None))
     t_f = assert_safe_and_latched(res, cols, log, Trigger.STALL)

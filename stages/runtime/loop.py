@@ -35,12 +35,13 @@ import math
 import signal
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from ..control import ModeSwitch
 from ..control.base import Controller, Measurement
 from ..supervisor.base import Mode, Supervisor, SupervisorEvent
 from .errors import HardwareError, RuntimeConfigError
@@ -266,6 +267,18 @@ def _columns(has_current: bool, has_twin: bool) -> tuple[str, ...]:
     return tuple(cols + ["mode", "faults"])
 
 
+def _reference_table(reference: Callable[[Any], Any], n: int, dt: float) -> list[float] | None:
+    """The reference at every tick in one vectorised call, when the reference allows it."""
+    tk = np.arange(n) * dt
+    try:
+        r = np.asarray(reference(tk), dtype=float)
+    except Exception:                    # noqa: BLE001 - a scalar-only callable
+        return None
+    if r.shape != tk.shape or not np.all(np.isfinite(r)):
+        return None
+    return r.tolist()
+
+
 def _trigger(name: str) -> Trigger:
     try:
         return Trigger(name)
@@ -331,10 +344,11 @@ def run_loop(backend: Backend, controllers: Mapping[Any, Any],
         meta.update(metadata or {})
         writer = LogWriter(log_path, _columns(cur is not None, twin is not None), meta,
                            chunk=config.log_chunk)
-    ctl = ctls[mode]
-    cstate = ctl.init()
+    sw = ModeSwitch.of({Mode(name): c for name, c in ctls.items()}, initial=Mode(mode))
+    cstate = sw.init()
     sstate = supervisor.init() if supervisor is not None else None
-    tstate = twin.init(ctl) if twin is not None else None
+    tstate = twin.init(sw) if twin is not None else None
+    refs = _reference_table(reference, n_ticks, dt)
     faults: list[tuple[float, Trigger, str]] = []
     events: list[SupervisorEvent] = []
     switches: list[tuple[float, str]] = []
@@ -414,11 +428,11 @@ def run_loop(backend: Backend, controllers: Mapping[Any, Any],
                     t_a, c_a = hist[0]
                     speed = 0.0 if t <= t_a else (counts - c_a) / cpm / (t - t_a)
                     prev_counts = counts
-                    r = float(reference(t))
+                    r = refs[k] if refs is not None else float(reference(t))
                     if life.armed:
                         c0 = perf()
-                        command, cstate = ctl.step(cstate, t, Measurement(t, counts, position,
-                                                                          current), r)
+                        command, cstate = sw.step(cstate, t, Measurement(t, counts, position,
+                                                                         current), r)
                         core = perf() - c0
                         trig, detail, mstate = monitor.check(mstate, TickSignals(
                             t, position, r, speed, command, current, drv_fault, reading.fault,
@@ -462,11 +476,11 @@ def run_loop(backend: Backend, controllers: Mapping[Any, Any],
                             applied = 0.0
                         elif config.auto and want != mode and want in ctls:
                             mode = want
-                            ctl = ctls[mode]
-                            cstate = ctl.init()
+                            cstate = sw.request(cstate, verdict.mode)      # bumpless
                             switches.append((t, mode))
-                            if tstate is not None and twin is not None:
-                                tstate = twin.switch(tstate, ctl)
+                            if tstate is not None:
+                                tstate = replace(tstate, ctl_state=sw.request(
+                                    tstate.ctl_state, verdict.mode))
                 except Exception as exc:             # noqa: BLE001 - every exception is a fault
                     if life.armed:
                         life = _latch(life, faults, Trigger.EXCEPTION,

@@ -2,18 +2,20 @@
 presets, the paper's Fig. 8 scenario and its Table 3 figures from a run's log.
 
 Choices the paper leaves open (``../shared/paper/TARGETS.md``), made here and documented in
-``docs/runtime.md``: the stiff controller is PD ``kp = 1e5 V/m`` (the paper's K = 0.1 V/um),
-``kd = 3800 V*s/m``; the soft one PD ``kp = 3.1e4 V/m`` (16.77 V at 0.535 mm, Table 3), no
-derivative term; the Fig. 8 sine is 2.5 mm at 0.5 Hz; the obstruction a rigid wall at -2.0 mm
-(blocking negative motion) from 3.3 s to 4.3 s; the detector the paper's: ``|x - x_twin|``
-against 0.1 mm at 50 Hz.
+``docs/runtime.md``: the controllers are the presets of :mod:`stages.control`
+(:meth:`~stages.control.PDController.stiff`: ``kp = 1e5 V/m``, ``kd = 3800 V*s/m``;
+:meth:`~stages.control.PDController.soft`: half of both), switched bumplessly
+(:class:`~stages.control.ModeSwitch`), and for Fig. 8 the soft mode at stiffness 0.31
+(``kp = 3.1e4 V/m``: Table 3's 16.77 V at 0.535 mm); the Fig. 8 sine is 2.5 mm at 0.5 Hz; the obstruction a
+rigid wall at -2.0 mm (blocking negative motion) from 3.3 s to 4.3 s; the detector the paper's:
+``|x - x_twin|`` against 0.1 mm at 50 Hz.
 
 Examples
 --------
 >>> ref = parse_trajectory("sine:amplitude=1e-3,frequency=0.5")
 >>> round(ref(0.5) * 1e3, 6)
 1.0
->>> parse_trajectory("step:amplitude=2e-3,t=0.1")(0.2)
+>>> parse_trajectory("step:amplitude=2e-3,t0=0.1")(0.2)
 0.002
 """
 
@@ -23,12 +25,14 @@ import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Mapping
 
 import numpy as np
 
-from ..control import PDController
-from ..obstruction import Obstruction, Wall
+from ..control import Chirp, PDController, Reference, Sine, Step, Trapezoid
+from ..errors import StageError
+from ..faults import WallFault
+from ..obstruction import Wall
 from .errors import RuntimeConfigError
 
 __all__ = ["parse_trajectory", "parse_options", "presets", "Fig8", "table3", "read_columns",
@@ -36,9 +40,10 @@ __all__ = ["parse_trajectory", "parse_options", "presets", "Fig8", "table3", "re
 
 _TRAJ = {
     "hold": {"position": 0.0},
-    "step": {"amplitude": 1e-3, "t": 0.0},
-    "sine": {"amplitude": 1e-3, "frequency": 0.5, "offset": 0.0},
+    "step": {"amplitude": 1e-3, "t0": 0.0, "initial": 0.0},
+    "sine": {"amplitude": 1e-3, "frequency": 0.5, "phase": 0.0, "offset": 0.0},
     "chirp": {"amplitude": 1e-3, "f0": 0.5, "f1": 2.0, "duration": 25.0},
+    "trapezoid": {"distance": 2e-3, "v_max": 5e-3, "a_max": 0.05, "start": 0.0},
 }
 
 
@@ -64,11 +69,13 @@ def parse_options(spec: str, allowed: Mapping[str, float], what: str) -> dict[st
     return out
 
 
-def parse_trajectory(spec: str) -> Callable[[float], float]:
-    """A reference ``r(t)`` [m] from ``NAME[:key=value,...]`` (SI units).
+def parse_trajectory(spec: str) -> Reference:
+    """A reference of :mod:`stages.control.references` from ``NAME[:key=value,...]`` (SI units).
 
-    ``hold:position=0``, ``step:amplitude=1e-3,t=0``, ``sine:amplitude=1e-3,frequency=0.5,
-    offset=0``, ``chirp:amplitude=1e-3,f0=0.5,f1=2,duration=25`` (linear sweep, Fig. 4).
+    ``hold:position=0``, ``step:amplitude=1e-3,t0=0,initial=0``,
+    ``sine:amplitude=1e-3,frequency=0.5,phase=0,offset=0``,
+    ``chirp:amplitude=1e-3,f0=0.5,f1=2,duration=25`` (Fig. 4's sweep),
+    ``trapezoid:distance=2e-3,v_max=5e-3,a_max=0.05,start=0``.
     """
     name, _, opts = spec.partition(":")
     name = name.strip()
@@ -76,24 +83,23 @@ def parse_trajectory(spec: str) -> Callable[[float], float]:
         raise RuntimeConfigError(f"trajectory {name!r} is unknown; use one of "
                                  f"{', '.join(_TRAJ)} (e.g. 'sine:amplitude=1e-3,frequency=0.5')")
     o = parse_options(opts, _TRAJ[name], f"trajectory {name}")
-    if name == "hold":
-        pos = o["position"]
-        return lambda t: pos
-    if name == "step":
-        a, t_step = o["amplitude"], o["t"]
-        return lambda t: a if t >= t_step else 0.0
-    if name == "sine":
-        a, w, off = o["amplitude"], 2 * math.pi * o["frequency"], o["offset"]
-        return lambda t: off + a * math.sin(w * t)
-    a, f0, f1, dur = o["amplitude"], o["f0"], o["f1"], o["duration"]
-    k = (f1 - f0) / dur
-    return lambda t: a * math.sin(2 * math.pi * (f0 * t + 0.5 * k * t * t))
+    try:
+        if name == "hold":
+            return Step(amplitude=0.0, initial=o["position"])
+        if name == "step":
+            return Step(**o)
+        if name == "sine":
+            return Sine(**o)
+        if name == "chirp":
+            return Chirp(**o)
+        return Trapezoid(**o)
+    except StageError as exc:
+        raise RuntimeConfigError(f"trajectory {spec!r}: {exc}") from None
 
 
 def presets(dt: float = 1e-3) -> dict[str, PDController]:
-    """The stiff and soft controllers (see the module docstring for the choice)."""
-    return {"stiff": PDController(kp=1e5, kd=3800.0, dt=dt),
-            "soft": PDController(kp=3.1e4, kd=0.0, dt=dt)}
+    """The stiff and soft controllers: :meth:`PDController.stiff` and :meth:`PDController.soft`."""
+    return {"stiff": PDController.stiff(dt=dt), "soft": PDController.soft(dt=dt)}
 
 
 @dataclass(frozen=True)
@@ -112,13 +118,20 @@ class Fig8:
     duration: float = 8.0
     threshold: float = 0.1e-3
     supervisor_every: int = 20
+    soft_stiffness: float = 0.31
 
-    def reference(self) -> Callable[[float], float]:
-        return parse_trajectory(f"sine:amplitude={self.amplitude},frequency={self.frequency}")
+    def controllers(self, dt: float = 1e-3) -> dict[str, PDController]:
+        """Stiff: :meth:`PDController.stiff`; soft: :meth:`PDController.at_stiffness` at
+        ``soft_stiffness`` (0.31: Table 3's 16.77 V at 0.535 mm is 3.1e4 V/m)."""
+        return {"stiff": PDController.stiff(dt=dt),
+                "soft": PDController.at_stiffness(self.soft_stiffness, dt=dt)}
 
-    def obstruction(self) -> Obstruction:
-        return Obstruction(wall=Wall(position=self.wall_position, side=self.wall_side,
-                                     t_on=self.t_on, t_off=self.t_off))
+    def reference(self) -> Reference:
+        return Sine(amplitude=self.amplitude, frequency=self.frequency)
+
+    def fault(self) -> WallFault:
+        return WallFault(Wall(position=self.wall_position, side=self.wall_side, t_on=self.t_on,
+                              t_off=self.t_off))
 
 
 def read_columns(path: str | Path) -> dict[str, np.ndarray]:
@@ -159,12 +172,17 @@ class Table3:
 def table3(cols: Mapping[str, np.ndarray], counts_per_metre: float, t_obstruction: float,
            t_settle: float = 1.0) -> Table3:
     """Table 3's figures from a log: stiff error before the obstruction (after ``t_settle``),
-    stiff peak voltage until the first switch, soft error and peak voltage while soft."""
+    stiff peak voltage until the first switch, soft error and peak voltage while soft (the first
+    tick of each soft stretch applies the stiff law's voltage still in the one-tick delay line and
+    is left out)."""
     t, mode = cols["time"], cols["mode"]
     err = np.abs(cols["reference"] - cols["counts"] / counts_per_metre)
     v = np.abs(cols["voltage"])
     soft = np.flatnonzero(mode == 1)
     t_switch = t[soft[0]] if soft.size else math.inf
+    # the first soft tick applies the voltage still in the delay line, computed by the stiff law
+    first = soft[np.r_[True, np.diff(soft) > 1]] if soft.size else soft
+    soft = np.setdiff1d(soft, first)
     pre = (t >= t_settle) & (t < t_obstruction) & (mode == 0)
     stiff = (mode == 0) & (t < t_switch)
     return Table3(float(err[pre].max()) if pre.any() else math.nan,

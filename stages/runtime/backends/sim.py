@@ -4,9 +4,9 @@ The simulated stage has its own "true" parameters (:func:`true_params`, a pertur
 :data:`~stages.params.CALIBRATED`, so the twin beside it is never exactly right), encoder
 quantisation (counts of a 500 PPR x4 encoder presented as a wrapping unsigned 32-bit hardware
 counter, decoded by the same :class:`~stages.runtime.interfaces.WrapCounter` as on hardware),
-noise, and injectable faults (:class:`SimFaults`): an obstruction (wall, load, friction change),
-supply sag, a driver fault (the fault pin), one bridge direction failing, encoder spikes and a
-stuck counter, an e-stop press.
+noise, and the injectable faults of :mod:`stages.faults` (a wall, a load step, a friction
+increase or drift, supply sag, one bridge direction failing, a driver fault with its fault pin,
+lost counts, encoder spikes, a stuck counter) plus an e-stop press.
 
 The plant is the compiled RK4 ticker of :func:`stages.sim.make_plant_stepper`, advanced to the
 clock's time whenever the encoder is read, the voltage held in between (zero-order hold). With
@@ -27,19 +27,20 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from ...encoder import _EDGE_EPS
 from ...model import build_stage
-from ...obstruction import Obstruction
+from ...faults import FaultSet, as_fault_set
+from ...obstruction import FrictionChange, Obstruction
 from ...params import CALIBRATED, StageParams
 from ...sim import DEFAULT_SUBSTEPS, make_plant_stepper
 from ..errors import RuntimeConfigError
 from ..interfaces import (Backend, EncoderReading, MonotonicClock, VirtualClock, WrapCounter,
                           WrapState)
 
-__all__ = ["SimConfig", "SimFaults", "SimStage", "sim_backend", "true_params"]
+__all__ = ["SimConfig", "SimStage", "sim_backend", "true_params"]
 
 
 def true_params(base: StageParams = CALIBRATED) -> StageParams:
@@ -55,56 +56,6 @@ def true_params(base: StageParams = CALIBRATED) -> StageParams:
                              "Fs_pos": base.Fs_pos * 1.08, "Fs_neg": base.Fs_neg * 0.95,
                              "b_pos": base.b_pos * 1.10, "b_neg": base.b_neg * 0.93},
                             name="sim-true", fitted_to="stages.runtime.backends.sim.true_params")
-
-
-def _window(name: str, w: tuple[float, ...] | None, n: int) -> None:
-    if w is None:
-        return
-    if len(w) != n or not all(isinstance(v, (int, float)) for v in w) or not w[0] < w[1]:
-        raise RuntimeConfigError(f"SimFaults: {name} must be a tuple of {n} numbers with "
-                                 f"t_on < t_off [s], got {w!r}")
-
-
-@dataclass(frozen=True)
-class SimFaults:
-    """Faults injected into the simulated stage (times on the run's clock [s]).
-
-    Parameters
-    ----------
-    obstruction : Obstruction, optional
-        Wall, added load, friction change (:mod:`stages.obstruction`).
-    supply : tuple (t_on, t_off, volts), optional
-        Supply sag to ``volts`` [V] during ``[t_on, t_off)``.
-    driver_fault : tuple (t_on, t_off), optional
-        The driver trips: the bridge goes off and the fault pin reads active.
-    direction_failure : tuple (t_on, t_off, sign), optional
-        One direction of the bridge (``sign`` +1 or -1) delivers no voltage (no fault pin).
-    encoder_spike : tuple (t, counts), optional
-        One reading off by ``counts``.
-    encoder_stuck : tuple (t_on, t_off), optional
-        The counter stops changing.
-    estop : float, optional
-        Time the e-stop is pressed [s] (it stays pressed).
-    """
-
-    obstruction: Obstruction | None = None
-    supply: tuple[float, float, float] | None = None
-    driver_fault: tuple[float, float] | None = None
-    direction_failure: tuple[float, float, int] | None = None
-    encoder_spike: tuple[float, int] | None = None
-    encoder_stuck: tuple[float, float] | None = None
-    estop: float | None = None
-
-    def __post_init__(self) -> None:
-        if self.obstruction is not None and not isinstance(self.obstruction, Obstruction):
-            raise RuntimeConfigError(f"SimFaults: obstruction must be a stages.Obstruction, got "
-                                     f"{self.obstruction!r}")
-        _window("supply", self.supply, 3)
-        _window("driver_fault", self.driver_fault, 2)
-        _window("direction_failure", self.direction_failure, 3)
-        _window("encoder_stuck", self.encoder_stuck, 2)
-        if self.direction_failure is not None and self.direction_failure[2] not in (1, -1):
-            raise RuntimeConfigError("SimFaults: direction_failure's sign must be +1 or -1")
 
 
 @dataclass(frozen=True)
@@ -132,7 +83,10 @@ class SimConfig:
         the wrap early).
     seed : int
         Noise seed.
-    faults : SimFaults
+    faults : Fault, iterable of Fault or FaultSet
+        Faults of :mod:`stages.faults` appearing during the run.
+    estop : float or None
+        Time the e-stop is pressed [s] (it stays pressed).
     spin : float
         Busy-wait before each deadline of the real-time clock [s].
     """
@@ -146,7 +100,8 @@ class SimConfig:
     current_noise: float = 0.02
     raw_offset: int = 0
     seed: int = 0
-    faults: SimFaults = SimFaults()
+    faults: Any = None
+    estop: float | None = None
     spin: float = 100e-6
 
     def __post_init__(self) -> None:
@@ -156,6 +111,7 @@ class SimConfig:
         if not (self.count_noise >= 0 and self.current_noise >= 0):
             raise RuntimeConfigError("SimConfig: count_noise [counts] and current_noise [A] "
                                      "must be >= 0")
+        object.__setattr__(self, "faults", as_fault_set(self.faults))
 
 
 class SimStage:
@@ -169,8 +125,9 @@ class SimStage:
         self.config = c = config
         self.clock = clock
         self.v_supply = float(c.params.V_supply)
-        obs = c.faults.obstruction
-        self.model = build_stage(c.params, obstruction=obs)
+        self.faults: FaultSet = c.faults
+        wall = self.faults.wall
+        self.model = build_stage(c.params, obstruction=Obstruction(wall=wall) if wall else None)
         m = self.model
         names = m.system.input_names
         self._iv, self._ip = names.index(m.voltage_input), names.index(m.load_input)
@@ -179,7 +136,8 @@ class SimStage:
         self._ii = m.system.state_index("motor.L.i")
         self._iomega = m.system.state_index("motor.rotor.w")
         self._step = make_plant_stepper(m, c.dt, c.substeps, c.params).step_list
-        self._change_done = False
+        self._scale = 1.0
+        self._wall_placed = wall is None or wall.gap is None
         self.x: list[float] = m.initial_state(c.x0).tolist()
         self._u = [0.0] * len(names)
         self.cpm = m.encoder.counts_per_metre
@@ -192,7 +150,7 @@ class SimStage:
         self._rng = random.Random(c.seed)
         self._wrap = WrapCounter(32, max_jump=2000)
         self._wrap_state: WrapState | None = None
-        self._last_raw = 0
+        self._last_counts = 0
         self._read_ticks = 0
         self.closed = False
 
@@ -212,22 +170,13 @@ class SimStage:
         return now - self.origin
 
     def _applied_voltage(self, t: float) -> float:
-        f = self.config.faults
         if not self.enabled or self.braking:
             return 0.0
-        if f.driver_fault is not None and f.driver_fault[0] <= t < f.driver_fault[1]:
+        if self.faults.driver_fault(t):
             return self._coast_voltage()
-        supply = self.v_supply
-        if f.supply is not None and f.supply[0] <= t < f.supply[1]:
-            supply = f.supply[2]
-        v = self.duty * supply
-        if f.direction_failure is not None:
-            t_on, t_off, sign = f.direction_failure
-            if t_on <= t < t_off and v * sign > 0:
-                return self._coast_voltage()
         if self.duty == 0.0:
             return self._coast_voltage()
-        return v
+        return self.faults.voltage(t, self.duty * self.v_supply, self.v_supply)
 
     def _coast_voltage(self) -> float:
         # all switches off: no current path; held at the back-EMF the current decays in ~L/R
@@ -237,17 +186,25 @@ class SimStage:
     def _tick(self) -> None:
         c = self.config
         t = self.t
-        obs = c.faults.obstruction
-        if obs is not None and obs.friction_change is not None and not self._change_done \
-                and t >= obs.friction_change.t:
-            p = obs.friction_change.apply(c.params)
+        f = self.faults
+        if f.changes_friction:
+            scale = f.friction_scale(t)
+            if abs(scale - self._scale) > 1e-3 * self._scale:     # a drift is a fine staircase
+                self._scale = scale
+                p = FrictionChange(0.0, scale).apply(c.params)
+                self._step = make_plant_stepper(self.model, c.dt, c.substeps, p).step_list
+        wall = f.wall
+        if not self._wall_placed and wall is not None and wall.active(t):
+            placed = wall.placed(self.x[self._ix])
+            self.model = replace(self.model, obstruction=Obstruction(wall=placed))
+            p = FrictionChange(0.0, self._scale).apply(c.params)
             self._step = make_plant_stepper(self.model, c.dt, c.substeps, p).step_list
-            self._change_done = True
+            self._wall_placed = True
         u = self._u
         u[self._iv] = self._applied_voltage(t)
-        u[self._ip] = obs.load_at(t) if obs is not None else 0.0
-        if self._iw is not None and obs is not None and obs.wall is not None:
-            u[self._iw] = obs.wall.active(t)
+        u[self._ip] = f.load(t)
+        if self._iw is not None and wall is not None:
+            u[self._iw] = wall.active(t) if self._wall_placed else 0.0
         self.x = self._step(self.x, u)
         self.ticks += 1
 
@@ -276,8 +233,7 @@ class SimStage:
         self.braking = True
 
     def fault(self) -> str | None:
-        f = self.config.faults.driver_fault
-        if f is not None and f[0] <= self.t < f[1]:
+        if self.faults.driver_fault(self.t):
             return "H-bridge fault pin active (simulated over-temperature)"
         return None
 
@@ -291,17 +247,12 @@ class SimStage:
     def read_encoder(self) -> EncoderReading:
         t = self._advance()
         c = self.config
-        f = c.faults
-        counts = math.floor(self.x[self._ix] * self.cpm + _EDGE_EPS)
+        true = math.floor(self.x[self._ix] * self.cpm + _EDGE_EPS)
         if c.count_noise:
-            counts += int(round(self._rng.gauss(0.0, c.count_noise)))
-        pt = self.t
-        if f.encoder_spike is not None and abs(pt - f.encoder_spike[0]) < c.dt / 2:
-            counts += int(f.encoder_spike[1])
+            true += int(round(self._rng.gauss(0.0, c.count_noise)))
+        counts = self.faults.read_counts(self.t, true, self._last_counts)
+        self._last_counts = counts
         raw = (counts + c.raw_offset) % (1 << 32)
-        if f.encoder_stuck is not None and f.encoder_stuck[0] <= pt < f.encoder_stuck[1]:
-            raw = self._last_raw
-        self._last_raw = raw
         if self._wrap_state is None:
             self._read_ticks = self.ticks
             self._wrap_state = self._wrap.start(raw, counts)
@@ -318,7 +269,7 @@ class SimStage:
                                    if self.config.current_noise else 0.0)
 
     def estop_pressed(self) -> bool:
-        e = self.config.faults.estop
+        e = self.config.estop
         return e is not None and self.t >= e
 
     @property
