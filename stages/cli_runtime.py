@@ -178,12 +178,32 @@ def _controllers(choice: str) -> tuple[dict[str, Any], bool, str]:
     return ctl, False, choice
 
 
-def _supervisor(ctls: dict[str, Any], threshold: float, every: int) -> Any:
-    try:                                  # the full supervisor, when available
-        from .supervisor import ThresholdSupervisor  # type: ignore[attr-defined]
-    except ImportError:
-        from .supervisor.threshold import ThresholdSupervisor
-    return ThresholdSupervisor(ctls, threshold=threshold, every=every)
+def _supervisor(path: str | None) -> Any:
+    """The twin supervisor: fitted from ``path`` (``stage-twin supervisor fit``), or the default
+    thresholds of the calibrated twin when no file is given (a note says so)."""
+    from .params import CALIBRATED
+    from .supervisor import SupervisorConfig, TwinSupervisor, load_supervisor
+    if path:
+        return TwinSupervisor(load_supervisor(path))
+    print("supervisor: default thresholds of the calibrated twin, not fitted to this stage "
+          "(fit one with `stage-twin supervisor fit` and pass --supervisor FILE)", flush=True)
+    return TwinSupervisor(SupervisorConfig.from_params(CALIBRATED, fitted=True))
+
+
+def _fit_on_sim(sc: Any, out: Path) -> Any:
+    """Fit the supervisor on ``sc.nominal`` seconds of nominal running of the simulated stage."""
+    from .params import CALIBRATED
+    from .runtime.backends.sim import SimConfig, sim_backend
+    from .runtime.loop import LoopConfig, run_loop
+    from .supervisor import TwinSupervisor, fit_supervisor, read_supervisor_log
+    be = sim_backend(SimConfig(realtime=False, seed=1))
+    log = out / "nominal.csv"
+    try:
+        run_loop(be, {"stiff": sc.controllers()["stiff"]}, sc.reference(),
+                 LoopConfig(duration=sc.nominal, auto=False), log_path=log)
+    finally:
+        be.close()
+    return TwinSupervisor(fit_supervisor([read_supervisor_log(log)], params=CALIBRATED))
 
 
 def _guarded(args: argparse.Namespace, argv: list[str]) -> int:
@@ -210,11 +230,12 @@ def run_command(args: argparse.Namespace) -> int:
     ctls, auto, initial = _controllers(args.controller)
     backend = _backend(args)
     try:
-        sup = _supervisor(ctls, args.threshold, args.supervisor_every)
+        sup = _supervisor(args.supervisor)
         limits = SafetyLimits(max_overruns=args.max_overruns, watchdog=args.watchdog,
                               following_error=args.following_error)
         cfg = LoopConfig(duration=args.duration, auto=auto, initial_mode=initial,
-                         supervisor_every=1, priority=args.priority, limits=limits,
+                         supervisor_every=args.supervisor_every, priority=args.priority,
+                         limits=limits,
                          lock_memory=args.lock_memory, safe_action=SafeAction(args.safe_action))
         log = Path(args.log)
         print(f"stage-twin run: backend {backend.name}, trajectory {args.trajectory}, "
@@ -240,18 +261,21 @@ def demo_command(args: argparse.Namespace) -> int:
     from .runtime.twin import Twin
     sc = Fig8()
     ctls = sc.controllers()
-    backend = sim_backend(SimConfig(realtime=not args.fast, faults=sc.fault()))
     out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print(f"stage-twin demo: fitting the supervisor on {sc.nominal:.0f} s of nominal running of "
+          "the simulated stage ...", flush=True)
+    sup = _fit_on_sim(sc, out)
+    backend = sim_backend(SimConfig(realtime=not args.fast, faults=sc.fault()))
     log = out / "fig8.csv"
-    print(f"stage-twin demo: Fig. 8 on the simulated stage ({'real time' if not args.fast else 'fast'}"
-          f"): {sc.frequency} Hz sine of {sc.amplitude * 1e3:.1f} mm, stiff PD, wall at "
-          f"{sc.wall_position * 1e3:.1f} mm from {sc.t_on} s to {sc.t_off} s, threshold "
-          f"{sc.threshold * 1e3:.2f} mm at {1000 // sc.supervisor_every} Hz", flush=True)
+    print(f"Fig. 8 on the simulated stage ({'real time' if not args.fast else 'fast'}): "
+          f"{sc.amplitude * 1e3:.2f} mm (1 - cos) at {sc.frequency} Hz, stiff P, a wall at the "
+          f"carriage from {sc.t_on} s; supervisor: disturbance observer + CUSUM at 1 kHz",
+          flush=True)
     try:
         res = run_loop(backend, ctls, sc.reference(), LoopConfig(duration=sc.duration),
-                       supervisor=_supervisor(ctls, sc.threshold, sc.supervisor_every),
-                       twin=Twin(), log_path=log, metadata={"scenario": "Fig. 8"},
-                       progress=_printer(sys.stderr))
+                       supervisor=sup, twin=Twin(), log_path=log,
+                       metadata={"scenario": "Fig. 8"}, progress=_printer(sys.stderr))
     finally:
         backend.close()
     print(file=sys.stderr)
@@ -259,7 +283,7 @@ def demo_command(args: argparse.Namespace) -> int:
     tab = table3(read_columns(log), backend.counts_per_metre, sc.t_on)
     print("\n" + tab.markdown())
     png = _plot(log, backend.counts_per_metre, out / "fig8.png",
-                "Fig. 8: obstruction at 3.3 s, detection, stiff -> soft, recovery")
+                "Fig. 8: obstruction at 3.3 s, detection, stiff -> soft")
     (out / "table3.md").write_text(tab.markdown() + "\n")
     print(f"\nlog: {log}\nplot: {png}\ntable: {out / 'table3.md'}")
     return 0 if not res.faults else 1
@@ -294,10 +318,10 @@ def add_commands(sub: Any, argv: list[str]) -> None:
     r.add_argument("--port", help="serial port (serial backend)")
     r.add_argument("--homed", action="store_true",
                    help="the encoder zero is the home position (enables soft travel limits)")
-    r.add_argument("--threshold", type=float, default=0.1e-3,
-                   help="supervisor threshold on |x - x_twin| [m] (default 1e-4)")
-    r.add_argument("--supervisor-every", type=int, default=20,
-                   help="supervisor comparison every N ticks (default 20: 50 Hz)")
+    r.add_argument("--supervisor", help="fitted supervisor JSON (stage-twin supervisor fit); "
+                                        "default: the calibrated twin's default thresholds")
+    r.add_argument("--supervisor-every", type=int, default=1,
+                   help="supervisor step every N ticks (default 1: 1 kHz; 20: 50 Hz)")
     r.add_argument("--safe-action", default="coast", choices=("coast", "brake"))
     r.add_argument("--max-overruns", type=int, default=50,
                    help="missed deadlines allowed per 1000 ticks before a fault (default 50)")

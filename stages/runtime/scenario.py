@@ -1,14 +1,11 @@
 """Run settings shared by ``stage-twin run`` and ``stage-twin demo``: trajectories, controller
 presets, the paper's Fig. 8 scenario and its Table 3 figures from a run's log.
 
-Choices the paper leaves open (``../shared/paper/TARGETS.md``), made here and documented in
-``docs/runtime.md``: the controllers are the presets of :mod:`stages.control`
+The controllers of ``stage-twin run`` are the presets of :mod:`stages.control`
 (:meth:`~stages.control.PDController.stiff`: ``kp = 1e5 V/m``, ``kd = 3800 V*s/m``;
 :meth:`~stages.control.PDController.soft`: half of both), switched bumplessly
-(:class:`~stages.control.ModeSwitch`), and for Fig. 8 the soft mode at stiffness 0.31
-(``kp = 3.1e4 V/m``: Table 3's 16.77 V at 0.535 mm); the Fig. 8 sine is 2.5 mm at 0.5 Hz; the obstruction a
-rigid wall at -2.0 mm (blocking negative motion) from 3.3 s to 4.3 s; the detector the paper's:
-``|x - x_twin|`` against 0.1 mm at 50 Hz.
+(:class:`~stages.control.ModeSwitch`); Fig. 8 (:class:`Fig8`) makes the choices of
+:mod:`stages.reproduce_supervisor`, so the demo and ``stage-twin reproduce`` agree.
 
 Examples
 --------
@@ -33,6 +30,7 @@ from ..control import Chirp, PDController, Reference, Sine, Step, Trapezoid
 from ..errors import StageError
 from ..faults import WallFault
 from ..obstruction import Wall
+from ..reproduce_supervisor import AMPLITUDE, K_SOFT, K_STIFF, T_HIT
 from .errors import RuntimeConfigError
 
 __all__ = ["parse_trajectory", "parse_options", "presets", "Fig8", "table3", "read_columns",
@@ -106,32 +104,31 @@ def presets(dt: float = 1e-3) -> dict[str, PDController]:
 class Fig8:
     """The paper's Fig. 8: 0.5 Hz sine, stiff tracking, obstruction at 3.3 s, switch to soft.
 
-    Attributes are SI: amplitude [m], frequency [Hz], wall position [m], times [s], threshold [m].
+    The choices are those of :mod:`stages.reproduce_supervisor` (``stage-twin reproduce``): the
+    reference ``A (1 - cos(2 pi f t))`` with ``A = 0.34 mm``, the stiff P law ``K = 1e5 V/m``,
+    the soft P law ``K = 16.77 V / 0.535 mm``, a rigid wall placed at the carriage at 3.3 s
+    (blocking the motion it meets, to the end of the run); the supervisor is
+    :class:`~stages.supervisor.TwinSupervisor` fitted on ``nominal`` seconds of nominal running of
+    the simulated stage. SI units.
     """
 
-    amplitude: float = 2.5e-3
+    amplitude: float = AMPLITUDE
     frequency: float = 0.5
-    wall_position: float = -2.0e-3
-    wall_side: int = -1
-    t_on: float = 3.3
-    t_off: float = 4.3
+    t_on: float = T_HIT
     duration: float = 8.0
-    threshold: float = 0.1e-3
-    supervisor_every: int = 20
-    soft_stiffness: float = 0.31
-
-    def controllers(self, dt: float = 1e-3) -> dict[str, PDController]:
-        """Stiff: :meth:`PDController.stiff`; soft: :meth:`PDController.at_stiffness` at
-        ``soft_stiffness`` (0.31: Table 3's 16.77 V at 0.535 mm is 3.1e4 V/m)."""
-        return {"stiff": PDController.stiff(dt=dt),
-                "soft": PDController.at_stiffness(self.soft_stiffness, dt=dt)}
+    nominal: float = 25.0
 
     def reference(self) -> Reference:
-        return Sine(amplitude=self.amplitude, frequency=self.frequency)
+        return Sine(amplitude=self.amplitude, frequency=self.frequency, phase=-math.pi / 2,
+                    offset=self.amplitude)
+
+    def controllers(self, dt: float = 1e-3) -> dict[str, PDController]:
+        return {"stiff": PDController(kp=K_STIFF, dt=dt), "soft": PDController(kp=K_SOFT, dt=dt)}
 
     def fault(self) -> WallFault:
-        return WallFault(Wall(position=self.wall_position, side=self.wall_side, t_on=self.t_on,
-                              t_off=self.t_off))
+        # at 3.3 s the carriage moves towards -x: the wall blocks that side
+        side = -1 if self.reference().velocity(self.t_on) < 0 else 1
+        return WallFault(Wall(gap=0.0, side=side, t_on=self.t_on))
 
 
 def read_columns(path: str | Path) -> dict[str, np.ndarray]:

@@ -34,13 +34,17 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from ..logs import COLUMNS as _LOG_COLUMNS
 from ..logs import MAGIC, LogFormatError
 
 __all__ = ["SupervisorLog", "read_supervisor_log", "write_supervisor_log", "COLUMNS"]
 
 #: column -> (unit, required)
 COLUMNS = {"time": ("s", True), "voltage": ("V", True), "counts": ("-", True),
-           "reference": ("m", True), "current": ("A", False), "mode": ("-", False)}
+           "reference": ("m", True), "current": ("A", False), "mode": ("-", False),
+           # the runtime's extra columns (stages.runtime): checked, not used
+           **{c: (u, False) for c, (u, _) in _LOG_COLUMNS.items()
+              if c not in ("time", "voltage", "counts", "reference", "current", "mode")}}
 
 
 @dataclass(frozen=True)
