@@ -230,7 +230,11 @@ def run_command(args: argparse.Namespace) -> int:
     ctls, auto, initial = _controllers(args.controller)
     backend = _backend(args)
     try:
-        sup = _supervisor(args.supervisor)
+        if args.no_supervisor and args.controller == "auto":
+            from .runtime.errors import RuntimeConfigError
+            raise RuntimeConfigError("--controller auto needs the supervisor; drop "
+                                     "--no-supervisor or choose --controller stiff|soft")
+        sup = None if args.no_supervisor else _supervisor(args.supervisor)
         limits = SafetyLimits(max_overruns=args.max_overruns, watchdog=args.watchdog,
                               following_error=args.following_error)
         cfg = LoopConfig(duration=args.duration, auto=auto, initial_mode=initial,
@@ -320,6 +324,8 @@ def add_commands(sub: Any, argv: list[str]) -> None:
                    help="the encoder zero is the home position (enables soft travel limits)")
     r.add_argument("--supervisor", help="fitted supervisor JSON (stage-twin supervisor fit); "
                                         "default: the calibrated twin's default thresholds")
+    r.add_argument("--no-supervisor", action="store_true",
+                   help="run without the supervisor (with --controller stiff|soft)")
     r.add_argument("--supervisor-every", type=int, default=1,
                    help="supervisor step every N ticks (default 1: 1 kHz; 20: 50 Hz)")
     r.add_argument("--safe-action", default="coast", choices=("coast", "brake"))

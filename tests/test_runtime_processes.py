@@ -1,7 +1,7 @@
 """The runtime against separate plant-emulator processes, in real time (timing not asserted):
 the beaglebone backend on a fake sysfs tree driven by the emulator, killed with SIGKILL under the
-guard; the serial backend over a pseudo-terminal with corrupted and lost frames, a silent peer
-and the device's dead-man timeout."""
+guard; the serial backend over a pseudo-terminal with corrupted and lost frames, the device's
+dead-man timeout and a silent (hung) peer."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import time
+import threading
 import tty
 from pathlib import Path
 
@@ -73,7 +74,7 @@ def test_sysfs_emulator_loop_and_guard_after_sigkill(tmp_path: Path) -> None:
     guard = subprocess.Popen(
         [sys.executable, "-m", "stages.cli", "run", "--backend", "beaglebone", "--hardware",
          str(hw), "--trajectory", "sine:amplitude=1e-3,frequency=1", "--controller", "stiff",
-         "--duration", "60", "--log", str(log), "--out", str(tmp_path),
+         "--no-supervisor", "--duration", "60", "--log", str(log), "--out", str(tmp_path),
          "--max-overruns", "1000000", "--watchdog", "1"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
@@ -82,15 +83,16 @@ def test_sysfs_emulator_loop_and_guard_after_sigkill(tmp_path: Path) -> None:
         assert line.startswith("guard: loop pid ")
         pid = int(line.split()[-1])
         duty = root / "sys/class/pwm/pwmchip4/pwm0/duty_cycle"
-        deadline = time.monotonic() + 90
-        rows = 0
+        deadline = time.monotonic() + 120
+        t_log = 0.0
         while time.monotonic() < deadline:                  # about 3 s of the loop
             time.sleep(0.2)
             if log.exists():
-                rows = sum(1 for ln in log.read_text().splitlines() if ln[:1].isdigit())
-                if rows >= 3000:
+                lines = [ln for ln in log.read_text().splitlines() if ln[:1].isdigit()]
+                t_log = float(lines[-1].split(",")[0]) if lines else 0.0
+                if t_log >= 3.0:
                     break
-        assert rows >= 3000
+        assert t_log >= 3.0
         duties = set()
         for _ in range(20):
             duties.add(duty.read_text())
@@ -107,16 +109,17 @@ def test_sysfs_emulator_loop_and_guard_after_sigkill(tmp_path: Path) -> None:
     gpio = root / "sys/class/gpio"
     assert (gpio / "gpio48/value").read_text() == (gpio / "gpio49/value").read_text() == "0\n"
     # the log survived SIGKILL up to the last chunk and is readable by the project's reader
-    assert read_log(log).n >= 3000
+    assert read_log(log).n >= 1000           # ticks, less the slots a loaded machine skipped
     cols = read_columns(log)
+    assert cols["time"][-1] >= 3.0
     tracking_ok(cols)
     assert cols["counts"].max() > 15000                     # raw went past 2**32 and back to 0
     assert not cols["faults"].any()
 
 
-def test_serial_over_a_pty_with_corrupted_and_lost_frames(tmp_path: Path) -> None:
+def test_serial_over_a_pty_corrupted_lost_frames_and_a_silent_peer(tmp_path: Path) -> None:
     emu, line = emulator("serial", "--corrupt-every", "7", "--drop-every", "13",
-                         "--duration", "120")
+                         "--deadman", "0.1", "--duration", "120")
     try:
         assert line.startswith("pty: /dev/")
         port = line.split()[1]
@@ -130,14 +133,24 @@ def test_serial_over_a_pty_with_corrupted_and_lost_frames(tmp_path: Path) -> Non
         assert link.parser.bad_frames > 0                    # type: ignore[attr-defined]
         assert link.lost > 0                                 # type: ignore[attr-defined]
         tracking_ok(read_columns(log))
-        # the device's dead-man: enable at half duty, then go quiet for 150 ms
+        # the device's dead-man: enable at half duty, then go quiet for 300 ms: it trips and
+        # latches (every status says so, commands are ignored) until a disabled command
         link.enabled = True                                  # type: ignore[attr-defined]
         link.set_duty(0.5)
         link.read_encoder()
-        time.sleep(0.15)
-        link.set_duty(0.0)
-        link.read_encoder()
-        assert link.status.flags & FLAG_DEADMAN              # type: ignore[attr-defined]
+        time.sleep(0.3)
+        flags = []
+        for _ in range(6):                                   # some statuses are dropped
+            link.set_duty(0.5)
+            link.read_encoder()
+            flags.append(link.status.flags & FLAG_DEADMAN)   # type: ignore[attr-defined]
+            time.sleep(2e-3)
+        assert flags[-1] and sum(map(bool, flags)) >= 3     # (the first may answer late)
+        link.enabled = False                                 # type: ignore[attr-defined]
+        for _ in range(6):
+            link.send(0.0)
+            link.read_encoder()
+        assert not link.status.flags & FLAG_DEADMAN          # type: ignore[attr-defined]
         be.close()
         # a frame with a bad CRC gets no answer; the next good one does
         fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
@@ -154,19 +167,19 @@ def test_serial_over_a_pty_with_corrupted_and_lost_frames(tmp_path: Path) -> Non
         r, _, _ = select.select([fd], [], [], 5.0)
         assert r and os.read(fd, 64)[:2] == b"\xa5\x5a"
         os.close(fd)
-    finally:
-        stop(emu)
-
-
-def test_serial_silent_peer_is_a_watchdog_fault(tmp_path: Path) -> None:
-    emu, line = emulator("serial", "--silent-after", "0.8", "--duration", "120")
-    try:
-        be = serial_backend(SerialConfig(port=line.split()[1], link_timeout=0.05))
+        # a silent peer: the device hangs (SIGSTOP) 0.8 s into a run -> watchdog fault, safe
+        be = serial_backend(SerialConfig(port=port, link_timeout=0.05))
+        hang = threading.Timer(0.8, os.kill, (emu.pid, signal.SIGSTOP))
         log = tmp_path / "silent.csv"
-        res = run_loop(be, {"stiff": PDController(kp=1e5, kd=3800.0)}, sine(),
-                       LoopConfig(duration=5.0, limits=RELAXED, stop_on_fault=False),
-                       log_path=log)
-        be.close()
+        hang.start()
+        try:
+            res = run_loop(be, {"stiff": PDController(kp=1e5, kd=3800.0)}, sine(),
+                           LoopConfig(duration=3.0, limits=RELAXED, stop_on_fault=False),
+                           log_path=log)
+        finally:
+            hang.cancel()
+            os.kill(emu.pid, signal.SIGCONT)
+            be.close()
     finally:
         stop(emu)
     assert res.faults and res.faults[0][1] is Trigger.WATCHDOG

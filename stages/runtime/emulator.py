@@ -4,7 +4,8 @@ A separate program (process) standing in for the hardware, for tests and demos:
 
 * ``serial``: opens a pseudo-terminal (``os.openpty``), prints ``pty: /dev/pts/N`` and speaks
   the protocol of :mod:`.backends.protocol` as the microcontroller would: one ``STATUS`` per
-  valid ``COMMAND``, a dead-man timeout that zeroes the duty, and optional faults of the link:
+  valid ``COMMAND``, a dead-man timeout that zeroes the duty and latches (reported in every
+  status until a command with ``enable`` off clears it), and optional faults of the link:
   ``--corrupt-every N`` (flip a byte of every N-th status), ``--drop-every N`` (do not send
   every N-th status), ``--silent-after T`` (stop answering T seconds after the first command);
 * ``sysfs``: every millisecond reads the fake PWM files (``duty_cycle``, ``period``,
@@ -76,15 +77,16 @@ def serve_serial(master: int, stage: SimStage, *, duration: float, deadman: floa
                 continue
             duty, enable, brake = unpack_command(fr.payload)
             last_cmd = now
-            was_tripped, tripped = tripped, False
-            if enable:
-                stage.enabled = True
-            if not enable or stage.fault() is not None:
+            if not enable:
+                tripped = False                # a disabled command clears the latched dead-man
+            if not enable or tripped or stage.fault() is not None:
                 stage.coast()
-                stage.enabled = bool(enable)
+                stage.enabled = bool(enable) and not tripped
             elif brake:
+                stage.enabled = True
                 stage.brake()
             else:
+                stage.enabled = True
                 stage.set_duty(duty)
             reading = stage.read_encoder()
             t_first = now if t_first is None else t_first
@@ -93,7 +95,7 @@ def serve_serial(master: int, stage: SimStage, *, duration: float, deadman: floa
             n_status += 1
             if drop_every and n_status % drop_every == 0:
                 continue
-            flags = (FLAG_DRIVER_FAULT if stage.fault() else 0) | (FLAG_DEADMAN if was_tripped
+            flags = (FLAG_DRIVER_FAULT if stage.fault() else 0) | (FLAG_DEADMAN if tripped
                                                                     else 0)
             seq = (seq + 1) & 0xFF
             frame = bytearray(encode(STATUS, seq, pack_status(

@@ -19,7 +19,8 @@ Messages:
   [us] (device clock).
 
 Both sides have a dead-man timeout: the device zeroes the duty when no valid ``COMMAND`` came for
-its timeout (50 ms by default); the host faults when no valid ``STATUS`` came for its own.
+its timeout (50 ms by default) and latches it (flag set in every status, commands ignored) until
+a command with ``enable`` off clears it; the host faults when no valid ``STATUS`` came for its own.
 
 Examples
 --------
