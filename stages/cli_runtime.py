@@ -274,7 +274,8 @@ def demo_command(args: argparse.Namespace) -> int:
     log = out / "fig8.csv"
     print(f"Fig. 8 on the simulated stage ({'real time' if not args.fast else 'fast'}): "
           f"{sc.amplitude * 1e3:.2f} mm (1 - cos) at {sc.frequency} Hz, stiff P, a wall at the "
-          f"carriage from {sc.t_on} s; supervisor: disturbance observer + CUSUM at 1 kHz",
+          f"carriage from {sc.t_on} s to {sc.t_off} s; supervisor: disturbance observer + CUSUM "
+          "at 1 kHz",
           flush=True)
     try:
         res = run_loop(backend, ctls, sc.reference(), LoopConfig(duration=sc.duration),
@@ -287,7 +288,7 @@ def demo_command(args: argparse.Namespace) -> int:
     tab = table3(read_columns(log), backend.counts_per_metre, sc.t_on)
     print("\n" + tab.markdown())
     png = _plot(log, backend.counts_per_metre, out / "fig8.png",
-                "Fig. 8: obstruction at 3.3 s, detection, stiff -> soft")
+                "Fig. 8: obstruction at 3.3 s, detection, stiff -> soft, removed at 6 s")
     (out / "table3.md").write_text(tab.markdown() + "\n")
     print(f"\nlog: {log}\nplot: {png}\ntable: {out / 'table3.md'}")
     return 0 if not res.faults else 1

@@ -107,7 +107,8 @@ class Fig8:
     The choices are those of :mod:`stages.reproduce_supervisor` (``stage-twin reproduce``): the
     reference ``A (1 - cos(2 pi f t))`` with ``A = 0.34 mm``, the stiff P law ``K = 1e5 V/m``,
     the soft P law ``K = 16.77 V / 0.535 mm``, a rigid wall placed at the carriage at 3.3 s
-    (blocking the motion it meets, to the end of the run); the supervisor is
+    (blocking the motion it meets) and, for the recovery, removed at ``t_off`` = 6 s; the
+    supervisor is
     :class:`~stages.supervisor.TwinSupervisor` fitted on ``nominal`` seconds of nominal running of
     the simulated stage. SI units.
     """
@@ -115,7 +116,8 @@ class Fig8:
     amplitude: float = AMPLITUDE
     frequency: float = 0.5
     t_on: float = T_HIT
-    duration: float = 8.0
+    t_off: float = 6.0
+    duration: float = 9.0
     nominal: float = 25.0
 
     def reference(self) -> Reference:
@@ -128,7 +130,7 @@ class Fig8:
     def fault(self) -> WallFault:
         # at 3.3 s the carriage moves towards -x: the wall blocks that side
         side = -1 if self.reference().velocity(self.t_on) < 0 else 1
-        return WallFault(Wall(gap=0.0, side=side, t_on=self.t_on))
+        return WallFault(Wall(gap=0.0, side=side, t_on=self.t_on, t_off=self.t_off))
 
 
 def read_columns(path: str | Path) -> dict[str, np.ndarray]:
