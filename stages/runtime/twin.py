@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..control.base import Controller, Measurement
-from ..encoder import _EDGE_EPS
+from ..encoder import EDGE_EPS as _EDGE_EPS
 from ..model import StageModel, build_stage
 from ..params import CALIBRATED, StageParams
 from ..sim import DEFAULT_SUBSTEPS, PlantStepper, make_plant_stepper

@@ -30,7 +30,7 @@ import random
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from ...encoder import _EDGE_EPS
+from ...encoder import EDGE_EPS as _EDGE_EPS
 from ...model import build_stage
 from ...faults import FaultSet, as_fault_set
 from ...obstruction import FrictionChange, Obstruction
