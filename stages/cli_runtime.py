@@ -261,6 +261,7 @@ def demo_command(args: argparse.Namespace) -> int:
     """``stage-twin demo``: Fig. 8 / Table 3 on the simulated stage in real time."""
     from .runtime.backends.sim import SimConfig, sim_backend
     from .runtime.loop import LoopConfig, run_loop
+    from .runtime.safety import SafetyLimits
     from .runtime.scenario import Fig8, read_columns, table3
     from .runtime.twin import Twin
     sc = Fig8()
@@ -278,7 +279,13 @@ def demo_command(args: argparse.Namespace) -> int:
           "at 1 kHz",
           flush=True)
     try:
-        res = run_loop(backend, ctls, sc.reference(), LoopConfig(duration=sc.duration),
+        # real-time scheduling when permitted; on a loaded machine deadlines are missed (the
+        # simulated stage takes the skipped slots with the voltage held), so the demo allows
+        # many overruns: they are reported, not a reason to stop a simulation
+        cfg = LoopConfig(duration=sc.duration, priority=None if args.fast else 80,
+                         lock_memory=not args.fast,
+                         limits=SafetyLimits(max_overruns=900, watchdog=0.25))
+        res = run_loop(backend, ctls, sc.reference(), cfg,
                        supervisor=sup, twin=Twin(), log_path=log,
                        metadata={"scenario": "Fig. 8"}, progress=_printer(sys.stderr))
     finally:
