@@ -130,7 +130,7 @@ def test_export_when_the_channel_is_missing(tmp_path: Path) -> None:
     chip = (root / "sys/class/pwm/pwmchip4").resolve()
 
     def kernel() -> None:                                 # creates pwm0 once export is written
-        for _ in range(400):
+        for _ in range(2000):
             if (chip / "export").read_text().strip() == "0":
                 make_pwm_channel(chip, 0)
                 return

@@ -180,7 +180,7 @@ class PWMChannel:
         base = self._channel_dir()
         if base is None:
             write_once(self.chip / "export", str(ch))
-            deadline = time.monotonic() + 2.0           # udev creates the folder
+            deadline = time.monotonic() + 5.0           # udev creates the folder
             while (base := self._channel_dir()) is None and time.monotonic() < deadline:
                 time.sleep(0.005)
             if base is None:
