@@ -370,6 +370,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("stage-twin: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     handler: Callable[[argparse.Namespace], int] = args.handler
+    # the command line as given: a subcommand that re-runs itself under a guard process needs it
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     args.debug = bool(getattr(args, "debug", False))
     prefix = f"stage-twin {args.command}: error: "
     try:
