@@ -219,7 +219,16 @@ def _guarded(args: argparse.Namespace, argv: list[str]) -> int:
 
 
 def run_command(args: argparse.Namespace) -> int:
-    """``stage-twin run``."""
+    """``stage-twin run``: a malformed setting is a usage error (exit 2)."""
+    from .cli import UsageError
+    from .runtime.errors import RuntimeConfigError
+    try:
+        return _run_command(args)
+    except RuntimeConfigError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _run_command(args: argparse.Namespace) -> int:
     if args.backend != "sim" and not args.no_guard:
         return _guarded(args, list(args.argv))
     from .runtime.loop import LoopConfig, run_loop

@@ -26,7 +26,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .calibrate import BAND, STEP_GAIN, open_loop_runs, step_metrics, step_response
-from .control import PDController
+from .control import SOFT_SCALE as _SOFT, STIFF_KD, PDController
 from .errors import StageError
 from .sim import run_closed_loop
 
@@ -37,8 +37,8 @@ __all__ = ["ReproductionRow", "ReproductionReport", "reproduce", "KD_STIFF", "SO
 class ReproductionError(StageError, ValueError):
     """A reproduction option is out of range (the message names it and the fix)."""
 
-KD_STIFF = 3400.0       # [V*s/m]
-SOFT_SCALE = 0.5        # soft = 0.5 x stiff gains
+KD_STIFF = STIFF_KD       # [V*s/m] (stages.control: 3800)
+SOFT_SCALE = _SOFT           # soft = 0.5 x stiff gains (stages.control)
 SINE_AMPLITUDE = 1e-3   # [m]
 
 

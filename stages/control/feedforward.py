@@ -24,14 +24,14 @@ Examples
 >>> from stages import CALIBRATED
 >>> ff = FeedforwardPD.from_params(CALIBRATED, kp=1e5, kd=3800.0)
 >>> round(ff.steady_voltage(1e-3, 0.0), 3)            # 1 mm/s: friction + back-EMF [V]
-4.966
+3.915
 
-Inside the flat static band the friction is the breakaway level Fs+ (1070 N for CALIBRATED), so
+Inside the flat static band the friction is the breakaway level Fs+ (492 N for CALIBRATED), so
 this is the breakaway voltage ``Fs R p / (Ka Kg eta_g xi)`` plus the back-EMF ``Kb Kg v / p``:
 
 >>> p = CALIBRATED
 >>> round(p.breakaway_voltage(+1) + p.Kb * p.Kg * 1e-3 / p.screw_ratio, 3)
-4.966
+3.915
 """
 
 from __future__ import annotations

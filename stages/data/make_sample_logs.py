@@ -3,8 +3,9 @@
 Provenance: every file is a run of the *simulated* stage (the calibrated twin of the package at
 the time of writing, with Karnopp stick-slip friction, 1 kHz, 8 RK4 substeps), logged through the
 500 PPR x4 encoder (floor quantisation) with +-1 count of jitter (seed 2026). Open-loop runs:
-0 V at rest for 50 ms, then a constant voltage for 0.35 s; 4.6 / -6.5 V stay at rest and 4.9 /
--6.9 V just move (they bracket the breakaway voltages 4.76 / -6.68 V of the set). Closed-loop runs: the Fig. 3 step (P
+0 V at rest for 50 ms, then a constant voltage for 0.35 s; 2.2 / -3.0 V stay at rest and 2.4 /
+-3.2 V just move (they bracket the breakaway voltages 2.27 / -3.11 V of the set). Closed-loop
+runs: the Fig. 3 step (P
 control, K = 1e5 V/m, saturating at 24 V) with the voltage the controller applied.
 """
 
@@ -14,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-OPEN_LOOP = (24.0, 14.4, 9.6, 4.9, 4.6, -24.0, -14.4, -9.6, -6.9, -6.5)
+OPEN_LOOP = (24.0, 14.4, 9.6, 2.4, 2.2, -24.0, -14.4, -9.6, -3.2, -3.0)
 
 
 def main(folder: Path = Path(__file__).with_name("logs")) -> None:
