@@ -108,6 +108,10 @@ def _law_params(owner: str, params: Mapping[str, Value] | None, plist: list[Para
     for key, val in (params or {}).items():
         if not isinstance(key, str) or not key.isidentifier():
             raise ModelError(f"element {owner!r}: law parameter name {key!r} is not an identifier")
+        if isinstance(val, Input):  # a law modulated by a signal (a brake's normal force)
+            inputs.append(val)
+            pmap[key] = val  # type: ignore[assignment]
+            continue
         if isinstance(val, Parameter):
             pmap[key] = val
         else:

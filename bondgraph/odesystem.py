@@ -67,6 +67,11 @@ class ODESystem:
     bond_values : tuple of (effort, flow)
         Per bond of ``causality.topology``, its effort and flow as expressions of states,
         inputs and parameters (for power-balance checks and teaching).
+    variables : tuple of Output
+        Named quantities of the components (``"R1.i"``, ``"damper.f"``, ``"inertia.a"``) as
+        expressions of states, inputs and parameters, filled in by a component model's
+        ``compile``; see :meth:`variable` (which also knows ``"<element>.effort"`` and
+        ``"<element>.flow"`` of every bond-graph element).
     """
 
     name: str
@@ -78,6 +83,7 @@ class ODESystem:
     causality: "Causality | None" = field(default=None, compare=False, repr=False)
     bond_values: tuple[tuple[sympy.Expr, sympy.Expr], ...] = field(default=(), compare=False,
                                                                   repr=False)
+    variables: tuple[Output, ...] = field(default=(), compare=False, repr=False)
 
     def __getstate__(self) -> dict[str, Any]:
         # lambdified functions cached by bondgraph.numeric do not pickle; they are rebuilt
@@ -85,6 +91,8 @@ class ODESystem:
         state = dict(self.__dict__)
         state.pop("_numeric_functions", None)
         state.pop("_codegen", None)
+        state.pop("_param_denominators", None)
+        state.pop("_variables", None)
         return state
 
     def __post_init__(self) -> None:
@@ -163,11 +171,18 @@ class ODESystem:
 
     # ------------------------------------------------------------------ numeric vectors
     def parameter_vector(self, overrides: Mapping[Any, float] | None = None) -> np.ndarray:
-        """Parameter values in the order of :attr:`parameters`, with ``overrides`` applied."""
+        """Parameter values in the order of :attr:`parameters`, with ``overrides`` applied.
+
+        Raises :class:`ParameterError` for an unknown or out-of-range override, and for values
+        that make a denominator of the equations zero or denormal (e.g. a 0-Ohm resistor in
+        series with an inductor), naming the parameters.
+        """
         p = np.array([q.value for q in self.parameters], dtype=float)
         for k, v in (overrides or {}).items():
             i = self.parameter_index(k)
             p[i] = self.parameters[i].check(v)  # a number, finite, in the parameter's range
+        from .paramcheck import check_denominators
+        check_denominators(self, p)  # no parameter-only denominator is zero or denormal
         return p
 
     def state_vector(self, x: Mapping[str, float] | Sequence[float] | np.ndarray | None = None
@@ -204,6 +219,121 @@ class ODESystem:
                                  f"states, inputs or parameters of {self.name!r}")
             new.append(Output(n, e))
         return replace(self, outputs=tuple(new))
+
+    # ------------------------------------------------------------------ named variables
+    @property
+    def variable_names(self) -> tuple[str, ...]:
+        """Every name :meth:`variable` knows besides the ``<element>.effort/.flow`` pairs."""
+        return (self.state_names + self.output_names + self.input_names
+                + tuple(v.name for v in self.variables))
+
+    def variable(self, name: str) -> sympy.Expr:
+        """The expression (of states, inputs and parameters) of the quantity called ``name``.
+
+        ``name`` is a state, output or input, a component variable (:attr:`variables`, e.g.
+        ``"R1.i"``, ``"spring.f"``), or ``"<element>.effort"`` / ``"<element>.flow"`` of a
+        bond-graph element (power positive into the element).
+
+        Raises
+        ------
+        ModelError
+            For an unknown name, with the closest known names; for an angle or position that
+            no state carries, with how to add one.
+
+        Examples
+        --------
+        >>> from bondgraph.components import Model, Resistor, Capacitor, VoltageSource, Ground
+        >>> m = Model("rc")
+        >>> src, r = m.add(VoltageSource("src", v=1.0)), m.add(Resistor("R", R=2.0))
+        >>> c, gnd = m.add(Capacitor("C", C=1.0)), m.add(Ground("gnd"))
+        >>> m.connect(src.p, r.p); m.connect(r.n, c.p); m.connect(c.n, src.n, gnd.p)
+        >>> system = m.compile()
+        >>> system.variable("R.i")
+        (-C.v + src.V)/R.R
+        """
+        if name in self.state_names:
+            return self.state_symbols[self.state_names.index(name)]
+        if name in self.output_names:
+            return self.outputs[self.output_names.index(name)].expr
+        if name in self.input_names:
+            return self.input_symbols[self.input_names.index(name)]
+        for v in self.variables:
+            if v.name == name:
+                return v.expr
+        got = self._element_variable(name)
+        if got is not None:
+            return got
+        raise ModelError(self._unknown_variable(name))
+
+    def _element_variable(self, name: str) -> sympy.Expr | None:
+        head, _, tail = name.rpartition(".")
+        if tail not in ("effort", "flow") or self.causality is None or not self.bond_values:
+            return None
+        topo = self.causality.topology
+        for el in topo.elements:
+            if el.name == head:
+                bonds = topo.bonds_of(el)
+                if len(bonds) != 1:
+                    raise ModelError(f"element {head!r} has {len(bonds)} bonds; its "
+                                     f"{tail} is per port: read system.bond_values[k] of the "
+                                     "bond k you mean (see bondgraph.drawing's bond indices)")
+                e, f = self.bond_values[bonds[0].index]
+                return e if tail == "effort" else (f if bonds[0].points_into(el) else -f)
+        return None
+
+    def _unknown_variable(self, name: str) -> str:
+        head, _, tail = name.rpartition(".")
+        if tail in ("phi", "s") and f"{head}.{'w' if tail == 'phi' else 'v'}" in self.state_names:
+            start = "phi0" if tail == "phi" else "s0"
+            sensor = "AngleSensor" if tail == "phi" else "PositionSensor"  # "an" fits both
+            return (f"{name!r} is not computed in {self.name!r}: the {'angle' if tail == 'phi' else 'position'} "
+                    f"is the integral of the velocity {head}.{'w' if tail == 'phi' else 'v'} and "
+                    f"no state carries it; give the component {start}=<initial value> (it adds "
+                    f"the state {name!r}) or connect an {sensor} to its flange")
+        close = difflib.get_close_matches(name, self.variable_names, n=3)
+        return (f"no variable {name!r} in {self.name!r}" + (
+            f"; did you mean {', '.join(map(repr, close))}?" if close else
+            f"; known: {', '.join(self.variable_names[:20])}"
+            f"{' ...' if len(self.variable_names) > 20 else ''}"))
+
+    def with_variable_outputs(self, names: Sequence[str]) -> "ODESystem":
+        """A copy whose outputs also include the named variables (see :meth:`variable`), so
+        that fixed-step steppers, :meth:`linearize` (rows of C and D), batch runs, generated
+        code and the FMU produce them."""
+        have = set(self.output_names)
+        new = {n: self.variable(n) for n in names if n not in have}
+        return self.with_outputs(new) if new else self
+
+    def evaluate(self, names: Sequence[str], x: Any, u: Any = None,
+                 params: Mapping[Any, float] | None = None) -> np.ndarray:
+        """Values of the named variables at states ``x`` and inputs ``u``.
+
+        ``x`` is ``(n_states,)`` or ``(n_states, N)`` (e.g. a stepper's trajectory stacked
+        column-wise); ``u`` the same with ``n_inputs`` rows (default zero). Returns an array of
+        shape ``(len(names),)`` or ``(len(names), N)``.
+        """
+        X = np.asarray(x, dtype=float)
+        single = X.ndim == 1
+        X = X.reshape(self.n_states, -1)
+        n = X.shape[1]
+        U = (np.zeros((len(self.inputs), n)) if u is None or not self.inputs else
+             np.asarray(u, dtype=float).reshape(len(self.inputs), -1))
+        if U.shape[1] != n:
+            U = np.broadcast_to(U, (len(self.inputs), n))
+        p = self.parameter_vector(params)
+        cache = self.__dict__.setdefault("_variables", {})  # lambdified functions, a cache
+        rows = []
+        for nm in names:
+            fn = cache.get(nm)
+            if fn is None:
+                fn = sympy.lambdify((list(self.state_symbols), list(self.input_symbols),
+                                     list(self.parameter_symbols)), self.variable(nm),
+                                    modules="numpy")
+                cache[nm] = fn
+            rows.append(np.broadcast_to(np.asarray(fn(X, U, p[:, None] if p.size else p),
+                                                   dtype=float), (n,)))
+        out = np.array(rows, dtype=float).reshape(len(names), n)
+        return out[:, 0] if single else out
 
     # ------------------------------------------------------------------ presentation
     def equations(self) -> list[sympy.Eq]:

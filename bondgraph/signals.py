@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
 
-from .errors import InputError
+from .errors import BondGraphError, InputError, SimulationError
 
 __all__ = ["Signal", "Constant", "TimeFunction", "Sampled", "as_signal"]
 
@@ -40,24 +41,69 @@ class Constant(Signal):
 
 @dataclass(frozen=True)
 class TimeFunction(Signal):
-    """An input given as a Python function of time ``fn(t) -> float``."""
+    """An input given as a Python function of time ``fn(t) -> float``.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(t) -> float``, ``t`` in [s].
+    name : str
+        Signal name, for error messages.
+    breakpoints : array_like, optional
+        Instants [s] where ``fn`` jumps or has a corner (a step, a ramp's end, a piecewise
+        law's pieces): ``simulate`` restarts the solver there, so it never steps over them.
+
+    Raises
+    ------
+    InputError
+        When ``fn`` returns something that is not a finite number (NaN, inf, text).
+    SimulationError
+        When ``fn`` raises: the original exception is chained (``__cause__``).
+
+    Examples
+    --------
+    >>> step = TimeFunction(lambda t: 1.0 if t >= 0.5 else 0.0, "V", breakpoints=[0.5])
+    >>> step(0.4), step(0.6), step.breakpoints.tolist()
+    (0.0, 1.0, [0.5])
+    """
 
     fn: Callable[[float], float]
     name: str = "u"
+    breakpoints: Any = ()
+
+    def __post_init__(self) -> None:
+        if not callable(self.fn):
+            raise InputError(f"input {self.name!r}: fn must be a function of time, got "
+                             f"{self.fn!r}")
+        b = np.asarray(self.breakpoints, dtype=float).reshape(-1)
+        if not np.all(np.isfinite(b)):
+            raise InputError(f"input {self.name!r}: breakpoints must be finite times [s]")
+        object.__setattr__(self, "breakpoints", np.unique(b))
 
     def __call__(self, t: float) -> float:
-        v = self.fn(t)
         try:
-            return float(v)
+            v = self.fn(t)
+        except BondGraphError:
+            raise
+        except Exception as exc:
+            raise SimulationError(f"input {self.name!r}: the input function raised "
+                                  f"{type(exc).__name__} at t={t}: {exc}") from exc
+        try:
+            x = float(v)
         except (TypeError, ValueError):
             raise InputError(f"input {self.name!r}: the function returned {v!r} at t={t}, "
                              "not a number") from None
+        if not math.isfinite(x):
+            raise InputError(f"input {self.name!r}: the function returned {x} at t={t}, not a "
+                             "finite number; check the function near that time")
+        return x
 
 
 @dataclass(frozen=True)
 class Sampled(Signal):
     """A sampled input: ``values[k]`` holds on ``[times[k], times[k+1])`` (zero-order hold),
-    or is interpolated linearly when ``hold="linear"``.
+    or is interpolated linearly when ``hold="linear"``. Either way every sample instant is a
+    breakpoint (a jump or a corner) at which ``simulate`` restarts the solver.
 
     Parameters
     ----------
@@ -95,7 +141,9 @@ class Sampled(Signal):
             raise InputError(f"input {self.name!r}: hold must be 'zoh' or 'linear'")
         object.__setattr__(self, "_t", t)
         object.__setattr__(self, "_v", v)
-        object.__setattr__(self, "breakpoints", t if self.hold == "zoh" else np.zeros(0))
+        # a zero-order hold jumps at every sample, a linear hold has a corner there: both are
+        # breakpoints the solver must not step over
+        object.__setattr__(self, "breakpoints", t)
 
     def __call__(self, t: float) -> float:
         if self.hold == "linear":

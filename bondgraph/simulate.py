@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import Enum
 from typing import TYPE_CHECKING, Any, Mapping, Sequence
@@ -9,7 +10,7 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .errors import BondGraphError, InputError, SimulationError
+from .errors import BondGraphError, InputError, ModelError, SimulationError
 from .numeric import BoundModel
 from .signals import Signal, as_signal
 
@@ -32,7 +33,9 @@ class Status(Enum):
 class SimulationResult:
     """Trajectories of a simulation, with access by name.
 
-    ``result["inertia.w"]`` returns the trajectory of a state, output or input.
+    ``result["inertia.w"]`` returns the trajectory of a state, output or input, and
+    ``result["R1.i"]``, ``result["damper.f"]`` that of any component variable or element
+    effort/flow (:meth:`ODESystem.variable`), computed from the states and inputs.
 
     Attributes
     ----------
@@ -56,6 +59,7 @@ class SimulationResult:
     status: Status = Status.SUCCESS
     message: str = ""
     n_rhs: int = 0
+    p: np.ndarray | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         s = self.system
@@ -65,17 +69,17 @@ class SimulationResult:
             return self.y[s.output_names.index(name)]
         if name in s.input_names:
             return self.u[s.input_names.index(name)]
-        known = s.state_names + s.output_names + s.input_names
-        import difflib
-        close = difflib.get_close_matches(name, known, n=3)
-        raise KeyError(f"no signal {name!r} in the result" + (
-            f"; did you mean {', '.join(map(repr, close))}?" if close else
-            f"; known: {', '.join(known)}"))
+        try:
+            s.variable(name)
+        except ModelError as exc:
+            raise KeyError(f"no signal {name!r} in the result: {exc}") from None
+        params = None if self.p is None else dict(zip(s.parameter_names, self.p.tolist()))
+        return s.evaluate([name], self.x, self.u, params)[0]
 
     @property
     def names(self) -> tuple[str, ...]:
-        s = self.system
-        return s.state_names + s.output_names + s.input_names
+        """States, outputs, inputs and component variables, all readable by name."""
+        return self.system.variable_names
 
     def plot(self, names: Sequence[str] | None = None, ax: Any = None, **kwargs: Any) -> Any:
         """Plot the named signals (default: all states and outputs) against time."""
@@ -114,7 +118,7 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
              inputs: Mapping[Any, Any] | None = None, x0: Any = None,
              params: Mapping[Any, float] | None = None, t_eval: Any = None,
              method: str = "LSODA", rtol: float = 1e-8, atol: float = 1e-10,
-             max_step: float = np.inf) -> SimulationResult:
+             max_step: float = np.inf, throw: bool = False) -> SimulationResult:
     """Simulate ``system`` over ``t_span`` with scipy's ``solve_ivp``.
 
     Parameters
@@ -132,7 +136,7 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
     params : mapping, optional
         Parameter overrides, without recompiling.
     t_eval : array_like, optional
-        Output instants; default 501 points over ``t_span``.
+        Output instants [s], increasing and inside ``t_span``; default 501 points over it.
     method : str
         A ``solve_ivp`` method. The default LSODA switches between non-stiff (Adams) and stiff
         (BDF) formulas by itself, with the analytic sparse Jacobian.
@@ -140,18 +144,41 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
         Tolerances.
     max_step : float
         Largest step [s].
+    throw : bool
+        What a solver failure does (the solver gives up, or a state derivative becomes NaN or
+        infinite): with ``False`` (the default) the result is returned with
+        ``status=Status.FAILED``, the trajectory up to the failure, and a ``message`` naming the
+        time and the state that diverged; with ``True`` a :class:`SimulationError` with that
+        message is raised instead.
 
     Returns
     -------
     SimulationResult
+
+    Raises
+    ------
+    SimulationError
+        For an infinite, reversed or empty ``t_span``, a ``t_eval`` outside it, an input function
+        that raises (the original exception chained), and any failure with ``throw=True``.
+    InputError
+        For a missing input, or an input function returning a non-finite value.
+
+    Examples
+    --------
+    >>> from bondgraph.components import Model, Resistor, Capacitor, VoltageSource, Ground
+    >>> m = Model("rc")
+    >>> src, r = m.add(VoltageSource("src", v=1.0)), m.add(Resistor("R", R=1.0))
+    >>> c, gnd = m.add(Capacitor("C", C=1.0)), m.add(Ground("gnd"))
+    >>> m.connect(src.p, r.p); m.connect(r.n, c.p); m.connect(c.n, src.n, gnd.p)
+    >>> res = simulate(m.compile(), (0.0, 1.0))
+    >>> res.status, round(float(res["C.v"][-1]), 6)   # 1 - exp(-1)
+    (<Status.SUCCESS: 'success'>, 0.632121)
     """
-    t0, t1 = float(t_span[0]), float(t_span[-1])
-    if not t1 > t0:
-        raise SimulationError(f"t_span must increase, got ({t0}, {t1})")
+    t0, t1 = _span(t_span)
     model = BoundModel(system, params)
     sigs = _signals(system, inputs)
     xs = system.state_vector(x0)
-    te = np.linspace(t0, t1, 501) if t_eval is None else np.asarray(t_eval, dtype=float)
+    te = np.linspace(t0, t1, 501) if t_eval is None else _t_eval(t_eval, t0, t1)
     bps = sorted({float(b) for s in sigs for b in s.breakpoints if t0 < b < t1})
     segments = [t0, *bps, t1] if len(bps) <= _SEGMENT_LIMIT else [t0, t1]
     if len(bps) > _SEGMENT_LIMIT:
@@ -160,6 +187,7 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
     ts: list[np.ndarray] = []
     xsol: list[np.ndarray] = []
     use_jac = method in ("LSODA", "BDF", "Radau")
+    reached: list[Any] = [t0, xs]  # the last time and state the solver evaluated
     for a, b in zip(segments[:-1], segments[1:]):
         frozen = [s.value_on(a, b) for s in sigs]
 
@@ -167,7 +195,15 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
             return np.array([f if f is not None else s(t) for f, s in zip(frozen, sigs)])
 
         def fun(t: float, x: np.ndarray) -> np.ndarray:
-            return model.rhs(x, u_at(t))
+            reached[0], reached[1] = t, x
+            u = u_at(t)
+            try:
+                dx = model.rhs(x, u)
+            except (ArithmeticError, ValueError) as exc:  # math-module overflow, domain error
+                raise _Diverged(t, x, None, exc) from exc
+            if not math.isfinite(dx.sum()):
+                raise _Diverged(t, x, dx)
+            return dx
 
         def jac(t: float, x: np.ndarray) -> np.ndarray:
             return model.jacobian(x, u_at(t))
@@ -185,17 +221,27 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
             kw["jac"] = jac
         try:
             sol = solve_ivp(fun, (a, b), xs, **kw)
+        except _Diverged as d:
+            what = (f"the derivative of state {system.state_names[d.index]!r} is "
+                    f"{d.dx[d.index]}" if d.exc is None else
+                    f"evaluating the right-hand side raised {type(d.exc).__name__}: {d.exc}")
+            msg = (f"system {system.name!r}: {method} failed at t={d.t:.9g}: {what} (state "
+                   f"{_state_text(system, d.x)}; largest {_largest(system, d.x)}); the model "
+                   "diverged, or a parameter or input is out of range")
+            return _failed(system, model, sigs, ts, xsol, d.t, d.x, msg, n_rhs, throw, d.exc)
         except BondGraphError:
             raise  # already ours and specific (e.g. an input function's InputError)
         except (ValueError, ZeroDivisionError, OverflowError, ArithmeticError) as exc:
             raise SimulationError(f"system {system.name!r}: the solver failed at t in [{a}, {b}]:"
-                                  f" {type(exc).__name__}: {exc}") from None
+                                  f" {type(exc).__name__}: {exc}") from exc
         n_rhs += int(sol.nfev)
         if sol.status < 0:
-            return _result(system, model, sigs, np.concatenate(ts + [sol.t]) if ts else sol.t,
-                           np.concatenate(xsol + [sol.y], axis=1) if xsol else sol.y,
-                           Status.FAILED, f"{method} failed at t={sol.t[-1] if sol.t.size else a}:"
-                           f" {sol.message}", n_rhs)
+            tf, xf = float(reached[0]), np.asarray(reached[1], dtype=float)
+            msg = (f"system {system.name!r}: {method} failed at t={tf:.9g}: {sol.message}; "
+                   f"largest state {_largest(system, xf)}; try a smaller max_step, looser "
+                   "tolerances or a stiff method (BDF, Radau)")
+            return _failed(system, model, sigs, ts + [sol.t], xsol + [sol.y], tf, xf, msg,
+                           n_rhs, throw)
         xs = sol.y[:, -1].copy()
         keep = np.isin(sol.t, pts)
         ts.append(sol.t[keep])
@@ -204,9 +250,75 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
                    Status.SUCCESS, "", n_rhs)
 
 
+class _Diverged(Exception):
+    """Raised inside the right-hand side when a derivative is not finite (caught below)."""
+
+    def __init__(self, t: float, x: np.ndarray, dx: np.ndarray | None,
+                 exc: Exception | None = None) -> None:
+        super().__init__(t)
+        self.t, self.x, self.exc = float(t), np.array(x, dtype=float), exc
+        self.dx = np.full(self.x.shape, np.nan) if dx is None else np.array(dx, dtype=float)
+        bad = np.flatnonzero(~np.isfinite(self.dx))
+        self.index = int(bad[0]) if bad.size else 0
+
+
+def _span(t_span: Any) -> tuple[float, float]:
+    try:
+        t0, t1 = (float(v) for v in t_span)
+    except (TypeError, ValueError):
+        raise SimulationError(f"t_span must be two times (t0, t1) [s], got {t_span!r}") from None
+    if not (math.isfinite(t0) and math.isfinite(t1)):
+        raise SimulationError(f"t_span must be finite, got ({t0}, {t1}); give the end time [s]")
+    if not t1 > t0:
+        raise SimulationError(f"t_span must increase, got ({t0}, {t1}); give (start, end) [s]")
+    return t0, t1
+
+
+def _t_eval(t_eval: Any, t0: float, t1: float) -> np.ndarray:
+    te = np.asarray(t_eval, dtype=float).reshape(-1)
+    if te.size == 0:
+        raise SimulationError("t_eval is empty; give at least one output instant [s]")
+    if not np.all(np.isfinite(te)):
+        raise SimulationError("t_eval contains non-finite times")
+    if np.any(np.diff(te) < 0):
+        k = int(np.flatnonzero(np.diff(te) < 0)[0]) + 1
+        raise SimulationError(f"t_eval must be sorted in increasing order; t_eval[{k}] = "
+                              f"{te[k]} comes after {te[k - 1]}")
+    out = te[(te < t0) | (te > t1)]
+    if out.size:
+        raise SimulationError(f"t_eval point {out[0]} [s] lies outside t_span ({t0}, {t1}); "
+                              "drop it or widen the span")
+    return te
+
+
+def _state_text(system: "ODESystem", x: np.ndarray) -> str:
+    return ", ".join(f"{n}={v:.6g}" for n, v in zip(system.state_names, x))
+
+
+def _largest(system: "ODESystem", x: np.ndarray) -> str:
+    bad = np.flatnonzero(~np.isfinite(x))
+    k = int(bad[0]) if bad.size else int(np.argmax(np.abs(x)))
+    return f"{system.state_names[k]!r} = {x[k]:.6g}"
+
+
+def _failed(system: "ODESystem", model: BoundModel, sigs: list[Signal], ts: list[np.ndarray],
+            xsol: list[np.ndarray], tf: float, xf: np.ndarray, msg: str, n_rhs: int,
+            throw: bool, cause: Exception | None = None) -> SimulationResult:
+    """The result of a failed run: the trajectory kept so far plus the last state reached."""
+    if throw:
+        raise SimulationError(msg) from cause
+    t = np.concatenate(ts) if ts else np.zeros(0)
+    x = np.concatenate(xsol, axis=1) if xsol else np.zeros((system.n_states, 0))
+    if t.size == 0 or tf > t[-1]:
+        t = np.append(t, tf)
+        x = np.concatenate([x, np.asarray(xf, float).reshape(-1, 1)], axis=1)
+    keep = np.isfinite(x).all(axis=0)
+    return _result(system, model, sigs, t[keep], x[:, keep], Status.FAILED, msg, n_rhs)
+
+
 def _result(system: "ODESystem", model: BoundModel, sigs: list[Signal], t: np.ndarray,
             x: np.ndarray, status: Status, msg: str, n_rhs: int) -> SimulationResult:
     U = np.array([[s(tk) for tk in t] for s in sigs]).reshape(len(sigs), t.size)
     Y = (model.outputs_batch(x, U) if system.outputs and t.size else
          np.zeros((len(system.outputs), t.size)))
-    return SimulationResult(system, t, x, Y, U, status, msg, n_rhs)
+    return SimulationResult(system, t, x, Y, U, status, msg, n_rhs, model.p)

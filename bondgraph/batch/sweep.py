@@ -220,7 +220,8 @@ def sweep(system: "ODESystem", cases: Cases, t_span: tuple[float, float] | Seque
         Cases per submitted task; default all cases in this process, else about four tasks
         per worker.
     signals : sequence of str, optional
-        States, outputs or inputs to record; default all states and outputs.
+        States, outputs, inputs or component variables (``"R1.i"``, see
+        :meth:`ODESystem.variable`) to record; default all states and outputs.
     progress : bool
         Show a progress bar (tqdm) counting cases.
 
@@ -243,6 +244,10 @@ def sweep(system: "ODESystem", cases: Cases, t_span: tuple[float, float] | Seque
     if workers is not None and (isinstance(workers, bool) or int(workers) != workers
                                 or workers < 1):
         raise SweepError(f"workers must be a positive integer, got {workers!r}")
+    if signals is not None:  # component variables ("R1.i") are recorded as extra outputs
+        plain = set(system.state_names + system.output_names + system.input_names)
+        extra = [s for s in signals if s not in plain and s in system.variable_names]
+        system = system.with_variable_outputs(extra) if extra else system
     names, rows = _signal_rows(system, signals)
     plan = _plan(system, cases, t_span, inputs, params, x0, t_eval, integrator, vectorise, rows)
     n = cases.size

@@ -7,16 +7,23 @@ from . import electrical, rotational, translational
 from .base import BuildContext, Component, Domain, Model, Port, Subsystem
 from .electrical import Capacitor, CurrentSource, Ground, Inductor, Resistor, VoltageSource
 from .electromechanical import EMF, DCMotor, IdealGear, LeadScrew
+from .friction_tables import (RotationalBrake, RotationalTabulatedFriction, TabulatedFrictionLaw,
+                              TranslationalBrake, TranslationalTabulatedFriction)
+from .gears import LossyGear
 from .sensors import (AngleSensor, CurrentSensor, ForceSensor, PositionSensor, PotentialSensor,
                       RelativeAngleSensor, RelativePositionSensor, RelativeSpeedSensor,
                       RelativeVelocitySensor, SpeedSensor, TorqueSensor, VelocitySensor,
                       VoltageSensor)
+from .springdamper import RotationalSpringDamper, TranslationalSpringDamper
 
 __all__ = [
     "BuildContext", "Component", "Domain", "Model", "Port", "Subsystem",
     "electrical", "rotational", "translational",
     "Capacitor", "CurrentSource", "Ground", "Inductor", "Resistor", "VoltageSource",
-    "EMF", "DCMotor", "IdealGear", "LeadScrew",
+    "EMF", "DCMotor", "IdealGear", "LeadScrew", "LossyGear",
+    "RotationalSpringDamper", "TranslationalSpringDamper",
+    "TabulatedFrictionLaw", "RotationalTabulatedFriction", "TranslationalTabulatedFriction",
+    "RotationalBrake", "TranslationalBrake",
     "AngleSensor", "CurrentSensor", "ForceSensor", "PositionSensor", "PotentialSensor",
     "RelativeAngleSensor", "RelativePositionSensor", "RelativeSpeedSensor",
     "RelativeVelocitySensor", "SpeedSensor", "TorqueSensor", "VelocitySensor", "VoltageSensor",

@@ -335,15 +335,28 @@ class Model:
         pass-through junctions) is removed, see :mod:`bondgraph.simplify`; the equations are the
         same either way.
         """
-        bg = _translate(self)
+        bg = _translate(self)[0]
         if simplify:
             from ..simplify import simplify as _simplify
             bg = _simplify(bg)
         return bg
 
     def compile(self, *, simplify: bool = True) -> Any:
-        """Translate, assign causality and derive the reduced ODE (an ``ODESystem``)."""
-        return self.bond_graph(simplify=simplify).compile()
+        """Translate, assign causality and derive the reduced ODE (an ``ODESystem``).
+
+        The system carries every component's named variables (``"R1.i"``, ``"damper.f"``,
+        ``"inertia.w"``; see :mod:`bondgraph.components.variables`) as expressions of its
+        states and inputs: results return them by name, ``system.with_variable_outputs``
+        turns them into outputs for the steppers, ``linearize``, batch runs and the FMU.
+        """
+        from dataclasses import replace as _replace
+        from .variables import component_variables
+        bg, leaves, qual = _translate(self)
+        if simplify:
+            from ..simplify import simplify as _simplify
+            bg = _simplify(bg)
+        system = bg.compile()
+        return _replace(system, variables=component_variables(system, leaves, qual))
 
 
 def _flatten(model: Model, prefix: str, qual: dict[int, str], leaves: list[Component],
@@ -374,7 +387,7 @@ def _flatten(model: Model, prefix: str, qual: dict[int, str], leaves: list[Compo
             uf.union(a, b)
 
 
-def _translate(model: Model) -> BondGraph:
+def _translate(model: Model) -> tuple[BondGraph, list[Component], dict[int, str]]:
     qual: dict[int, str] = {}
     leaves: list[Component] = []
     uf = _UnionFind()
@@ -395,7 +408,7 @@ def _translate(model: Model) -> BondGraph:
     ctx = BuildContext(bg, qual, uf, members)
     for comp in leaves:
         comp.build(ctx)
-    return bg
+    return bg, leaves, qual
 
 
 def _check_references(name: str, leaves: Sequence[Component], uf: _UnionFind,

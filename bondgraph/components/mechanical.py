@@ -12,7 +12,7 @@ from typing import Any, ClassVar
 
 import sympy
 
-from ..elements import C, I, R, Se, Sf, StorageState
+from ..elements import C, Df, I, R, Se, Sf, StorageState
 from .base import NONNEGATIVE, POSITIVE, BuildContext, Component, Domain, check_value
 
 __all__ = ["MechInertial", "MechSpring", "MechDamper", "MechSource", "MechSpeedSource", "MechFixed"]
@@ -36,6 +36,7 @@ class MechInertial(_Units):
 
     ROLE: ClassVar[str] = "J"
     START: ClassVar[str] = "w0"
+    POS_START: ClassVar[str] = "phi0"  # field of the optional start angle/position
 
     def port_specs(self) -> tuple[tuple[str, Domain], ...]:
         return (("flange", self.DOMAIN),)
@@ -52,6 +53,11 @@ class MechInertial(_Units):
                        I(q, i=k, state=StorageState.COENERGY, state_name=f"{q}.{self.VEL}",
                          start=float(getattr(self, self.START)),
                          state_unit=self.DOMAIN.across_unit))
+        pos0 = getattr(self, self.POS_START, None)
+        if pos0 is not None:  # the angle/position as a state: the integral of the velocity
+            ctx.bg.connect(ctx.node(self.flange),  # type: ignore[attr-defined]
+                           Df(f"{q}#{self.POS}", output=f"{q}.{self.POS}", integrate=True,
+                              start=float(pos0), unit=self.POS_UNIT))
 
 
 @dataclass(frozen=True, eq=False, repr=False)

@@ -24,17 +24,20 @@ class _Rot:
 
 @dataclass(frozen=True, eq=False, repr=False)
 class Inertia(_Rot, MechInertial, Component):
-    """Rotating body.
+    """Rotating body ``J * dw/dt = tau`` (the sum of the torques on ``flange``).
 
-    States: ``w`` [rad/s] (start ``w0``). Connectors: ``flange``. Parameters: ``J`` [kg*m^2].
-    Use an :class:`~bondgraph.components.sensors.AngleSensor` for its angle.
+    States: ``w`` [rad/s] (start ``w0``); with ``phi0`` given also ``phi`` [rad] (start
+    ``phi0``, ``dphi/dt = w``). Connectors: ``flange``. Parameters: ``J`` [kg*m^2].
+    Variables: ``w``, ``a`` = dw/dt [rad/s^2], ``phi`` (with ``phi0``).
     """
 
     name: str
     J: float = 1.0
     w0: float = 0.0
+    phi0: float | None = None
     ROLE: ClassVar = "J"
     START: ClassVar = "w0"
+    POS_START: ClassVar = "phi0"
 
 
 

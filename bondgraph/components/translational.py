@@ -24,17 +24,20 @@ class _Trans:
 
 @dataclass(frozen=True, eq=False, repr=False)
 class Mass(_Trans, MechInertial, Component):
-    """Sliding mass.
+    """Sliding mass ``m * dv/dt = f`` (the sum of the forces on ``flange``).
 
-    States: ``v`` [m/s] (start ``v0``). Connectors: ``flange``. Parameters: ``m`` [kg].
-    Use a :class:`~bondgraph.components.sensors.PositionSensor` for its position.
+    States: ``v`` [m/s] (start ``v0``); with ``s0`` given also ``s`` [m] (start ``s0``,
+    ``ds/dt = v``). Connectors: ``flange``. Parameters: ``m`` [kg].
+    Variables: ``v``, ``a`` = dv/dt [m/s^2], ``s`` (with ``s0``).
     """
 
     name: str
     m: float = 1.0
     v0: float = 0.0
+    s0: float | None = None
     ROLE: ClassVar = "m"
     START: ClassVar = "v0"
+    POS_START: ClassVar = "s0"
 
 
 
