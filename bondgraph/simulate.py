@@ -179,6 +179,8 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
     sigs = _signals(system, inputs)
     xs = system.state_vector(x0)
     te = np.linspace(t0, t1, 501) if t_eval is None else _t_eval(t_eval, t0, t1)
+    if method in _EXPLICIT and 0 < system.n_states <= 200:
+        _warn_if_stiff(system, model, xs, sigs, t0, t1, method)
     bps = sorted({float(b) for s in sigs for b in s.breakpoints if t0 < b < t1})
     segments = [t0, *bps, t1] if len(bps) <= _SEGMENT_LIMIT else [t0, t1]
     if len(bps) > _SEGMENT_LIMIT:
@@ -248,6 +250,29 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
         xsol.append(sol.y[:, keep])
     return _result(system, model, sigs, np.concatenate(ts), np.concatenate(xsol, axis=1),
                    Status.SUCCESS, "", n_rhs)
+
+
+_EXPLICIT = ("RK45", "RK23", "DOP853")
+_STIFF_STEPS = 1e6  # explicit steps the stability limit would force before we warn
+
+
+def _warn_if_stiff(system: "ODESystem", model: BoundModel, x: np.ndarray, sigs: list[Signal],
+                   t0: float, t1: float, method: str) -> None:
+    """Warn when an explicit method would need more than 1e6 steps for stability alone: the
+    fastest eigenvalue at the start (e.g. a friction regularised with a small ``v_reg``, whose
+    slope at rest is ``F_s / v_reg``) bounds its step to about ``3 / |lambda|``."""
+    import warnings
+    try:
+        u = np.array([s(t0) for s in sigs])
+        lam = float(np.max(np.abs(np.linalg.eigvals(model.jacobian(x, u)))))
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+        return
+    steps = lam * (t1 - t0) / 3.0
+    if math.isfinite(steps) and steps > _STIFF_STEPS:
+        warnings.warn(f"system {system.name!r} is stiff at the start (fastest rate |lambda| = "
+                      f"{lam:.3g} 1/s): {method} needs about {steps:.2g} steps for stability; "
+                      "use method='LSODA', 'BDF' or 'Radau' (or a larger regularisation such "
+                      "as v_reg / power_reg)", RuntimeWarning, stacklevel=3)
 
 
 class _Diverged(Exception):

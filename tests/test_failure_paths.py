@@ -171,3 +171,10 @@ def test_long_span_failure_path_reports_cleanly() -> None:
     assert ok.status is Status.SUCCESS
     assert ok["x"][1] == pytest.approx(math.exp(-1.0), rel=1e-6)
     assert abs(ok["x"][-1]) < 1e-6
+
+
+def test_explicit_method_on_stiff_model_warns() -> None:
+    x = StateVar("x", sympy.Symbol("x", real=True), 1.0)
+    stiff = ODESystem("stiff", (x,), (), (), (-1e7 * x.symbol,))
+    with pytest.warns(RuntimeWarning, match="stiff at the start.*use method='LSODA'"):
+        simulate(stiff, (0.0, 1.0), method="RK45", t_eval=[0.0, 1e-6])

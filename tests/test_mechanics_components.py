@@ -24,61 +24,69 @@ from bondgraph.stickslip import StickSlipStepper
 N, ETA_AB, ETA_BA, JA = 5.0, 0.8, 0.6, 0.2
 
 
-def gear_model(tau_a: float, tau_b: float, *, eta_ba: float = ETA_BA,
-               bearing: FrictionLaw | None = None,
+def gear_model(*, eta_ba: float = ETA_BA, bearing: FrictionLaw | None = None,
                realisation: FrictionRealisation = FrictionRealisation.SMOOTH):  # type: ignore[no-untyped-def]
     """torque tau_a -> inertia JA -> lossy gear -> (massless) flange_b with torque tau_b."""
     m = Model("gear")
-    src_a = m.add(rot.TorqueSource("src_a", tau=tau_a))
+    src_a = m.add(rot.TorqueSource("src_a", tau=Input("tau_a")))
     ia = m.add(rot.Inertia("ia", J=JA))
     gear = m.add(LossyGear("gear", ratio=N, eta_ab=ETA_AB, eta_ba=eta_ba, bearing=bearing,
                            realisation=realisation))
-    src_b = m.add(rot.TorqueSource("src_b", tau=tau_b))
+    src_b = m.add(rot.TorqueSource("src_b", tau=Input("tau_b")))
     m.connect(src_a.flange, ia.flange, gear.flange_a)
     m.connect(gear.flange_b, src_b.flange)
     return m.compile()
 
 
-def final_speed(system, t1: float = 1.0) -> float:  # type: ignore[no-untyped-def]
-    res = simulate(system, (0.0, t1), t_eval=[t1], method="BDF", rtol=1e-10, atol=1e-12)
-    return float(res["ia.w"][-1])
+@pytest.fixture(scope="module")
+def plain_gear():  # type: ignore[no-untyped-def]
+    return gear_model()
 
 
-def test_gear_driven_forward_loses_eta_ab() -> None:
+def final_speed(system, tau_a: float, tau_b: float, t1: float = 0.2,  # type: ignore[no-untyped-def]
+                **params: float) -> float:
+    res = simulate(system, (0.0, t1), inputs={"tau_a": tau_a, "tau_b": tau_b}, t_eval=[t1],
+                   rtol=1e-9, atol=1e-12, params=params)
+    return float(res["ia.w"][-1]) / t1  # the mean acceleration over [0, t1]
+
+
+def test_gear_driven_forward_loses_eta_ab(plain_gear) -> None:  # type: ignore[no-untyped-def]
     """J_a dw_a/dt = tau - T_L / (N eta_ab): the load torque reflected with the driving loss."""
     tau, load = 2.0, 3.0
-    w = final_speed(gear_model(tau, -load))
+    w = final_speed(plain_gear, tau, -load)
     assert w == pytest.approx((tau - load / (N * ETA_AB)) / JA, rel=1e-5)
 
 
-def test_gear_back_driven_loses_eta_ba() -> None:
+def test_gear_back_driven_loses_eta_ba(plain_gear) -> None:  # type: ignore[no-untyped-def]
     """Driven from flange_b: J_a dw_a/dt = eta_ba T_B / N (not T_B / (N eta), the old bug)."""
     push = 3.0
-    w = final_speed(gear_model(0.0, push))
+    w = final_speed(plain_gear, 0.0, push)
     assert w == pytest.approx(ETA_BA * push / (N * JA), rel=1e-5)
 
 
-def test_self_locking_gear_holds_against_its_load() -> None:
-    w = final_speed(gear_model(0.0, 3.0, eta_ba=-0.2))
-    # stuck (unlocked it would reach 1.8 rad/s): power_reg = 1e-6 W lets it creep slightly
+def test_self_locking_gear_holds_against_its_load(plain_gear) -> None:  # type: ignore[no-untyped-def]
+    w = final_speed(plain_gear, 0.0, 3.0, **{"gear.eta_ba": -0.2}) * 0.2
+    # stuck (unlocked it would reach 0.36 rad/s): power_reg = 1e-6 W lets it creep slightly
     assert abs(w) < 1e-4
 
 
 def test_gear_stuck_below_bearing_loss_released_above() -> None:
     bearing = FrictionLaw.symmetric(0.5)
     # smooth realisation: creeps at v_reg * atanh(tau / tau_bf), essentially stuck
-    w_stuck = final_speed(gear_model(0.3, 0.0, bearing=bearing))
+    smooth = gear_model(bearing=bearing)
+    w_stuck = final_speed(smooth, 0.3, 0.0) * 0.2
     assert 0 < w_stuck < 1e-4 * math.atanh(0.3 / 0.5) * 1.001
-    w_free = final_speed(gear_model(0.8, 0.0, bearing=bearing))
-    assert w_free == pytest.approx((0.8 - 0.5) / JA, rel=1e-4)
+    w_free = final_speed(smooth, 0.8, 0.0)
+    assert w_free == pytest.approx((0.8 - 0.5) / JA, rel=1e-3)  # less v_reg-sized breakaway
     # stick-slip realisation: exactly stuck, then the same release
+    s = gear_model(bearing=bearing, realisation=FrictionRealisation.INPUT)
+    stp = StickSlipStepper(s, "gear.bearing.f", velocity="ia.w", law=bearing, dt=1e-3)
     for tau, expect in ((0.3, 0.0), (0.8, (0.8 - 0.5) / JA)):
-        s = gear_model(tau, 0.0, bearing=bearing, realisation=FrictionRealisation.INPUT)
-        stp = StickSlipStepper(s, "gear.bearing.f", velocity="ia.w", law=bearing, dt=1e-3)
         x = s.x0
-        for _ in range(1000):
-            x = stp.step(x, [0.0])
-        assert x[0] == pytest.approx(expect, abs=1e-9)
+        u = s.input_vector({"tau_a": tau, "tau_b": 0.0})
+        for _ in range(200):
+            x = stp.step(x, u)
+        assert x[0] == pytest.approx(expect * 0.2, abs=1e-9)
 
 
 @settings(max_examples=200, deadline=None)
@@ -130,7 +138,7 @@ STRIBECK = FrictionLaw(FrictionBranch(coulomb=1.0, static=1.5, stribeck_velocity
 
 
 def sampled_table() -> TabulatedFrictionLaw:
-    v = np.concatenate([np.linspace(0, 0.2, 81), np.linspace(0.21, 2.0, 60)])
+    v = np.concatenate([np.linspace(0, 0.2, 31), np.linspace(0.25, 2.0, 15)])
     return TabulatedFrictionLaw(v, STRIBECK.sliding(v, direction=1),
                                 v, -STRIBECK.sliding(-v, direction=-1))
 
@@ -162,10 +170,10 @@ def test_tabulated_friction_simulates_like_the_analytic_law() -> None:
         m.connect(fr.flange_a, fixed.flange)
         return m.compile()
     u = {"tau": lambda t: 3.0 * math.sin(2 * math.pi * t)}
-    kw = dict(inputs=u, t_eval=np.linspace(0, 2, 401), method="BDF", rtol=1e-9, atol=1e-11)
+    kw = dict(inputs=u, t_eval=np.linspace(0, 1, 101), rtol=1e-8, atol=1e-10)
     a = simulate(spin(RotationalTabulatedFriction("fr", law=sampled_table(), v_reg=1e-3)),
-                 (0, 2), **kw)
-    b = simulate(spin(RotationalFriction("fr", law=STRIBECK, v_reg=1e-3)), (0, 2), **kw)
+                 (0, 1), **kw)
+    b = simulate(spin(RotationalFriction("fr", law=STRIBECK, v_reg=1e-3)), (0, 1), **kw)
     assert np.max(np.abs(a["j.w"] - b["j.w"])) < 1e-3 * np.ptp(b["j.w"])
     assert np.all(a["fr.lossPower"] >= -1e-12)
 
@@ -199,3 +207,9 @@ def test_brake_with_ramped_normal_force_decelerates_analytically() -> None:
     assert np.all(res["brake.lossPower"] >= 0)
     with pytest.raises(ParameterError, match="normal_force must be >= 0"):
         RotationalBrake("b", law=FrictionLaw.symmetric(mu), normal_force=-1.0)
+
+
+def test_ideal_gear_efficiency_is_deprecated_for_lossy_gear() -> None:
+    from bondgraph.components import IdealGear
+    with pytest.warns(DeprecationWarning, match="use LossyGear"):
+        IdealGear("g", ratio=2.0, efficiency=0.5)

@@ -92,7 +92,8 @@ class IdealGear(Component):
     """Ideal gear: ``phi_a = ratio * phi_b``, so ``tau_b = ratio * efficiency * tau_a``.
 
     Connectors: ``flange_a`` (input, fast side), ``flange_b`` (output, slow side for ratio > 1).
-    Parameters: ``ratio`` [-], ``efficiency`` [-] in (0, 1] (losses while driven from ``a``).
+    Parameters: ``ratio`` [-], ``efficiency`` [-] in (0, 1] (losses while driven from ``a``
+    only; deprecated below 1: use :class:`~bondgraph.components.gears.LossyGear`).
     """
 
     name: str
@@ -103,6 +104,12 @@ class IdealGear(Component):
     def check(self) -> None:
         check_value(self, "ratio", self.ratio, "1", positive=True)
         _check_eff(self, self.efficiency)
+        if not (isinstance(self.efficiency, (int, float)) and self.efficiency == 1):
+            import warnings
+            warnings.warn(f"IdealGear {self.name!r}: efficiency < 1 is applied only while the "
+                          "gear is driven from flange_a (back-driven it would create energy); "
+                          "use LossyGear(ratio, eta_ab=..., eta_ba=...) for losses in both "
+                          "directions", DeprecationWarning, stacklevel=3)
 
     def build(self, ctx: BuildContext) -> None:
         ratio = ctx.param(self, "ratio", self.ratio, "1", "gear ratio w_a/w_b", **POSITIVE)

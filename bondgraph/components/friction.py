@@ -141,7 +141,7 @@ class RotationalFriction(_Friction):
 
     name: str
     law: FrictionLaw = None  # type: ignore[assignment]
-    v_reg: float = 1e-2
+    v_reg: float = 1e-4
     realisation: FrictionRealisation = FrictionRealisation.SMOOTH
     DOMAIN: ClassVar = Domain.ROTATIONAL
     FORCE_UNIT: ClassVar = "N*m"
