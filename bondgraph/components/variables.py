@@ -72,7 +72,7 @@ def component_variables(system: "ODESystem", leaves: Sequence[Component],
         for name, ex in found.items():
             full = f"{q}.{name}"
             if full not in taken and full not in out:
-                out[full] = sympy.simplify(ex) if _small(ex) else ex
+                out[full] = ex  # as derived: no simplify() at compile time (it is slow)
     return tuple(Output(n, ex) for n, ex in out.items())
 
 
@@ -87,10 +87,6 @@ def _two_port(comp: Component, system: "ODESystem", el: Any, q: str) -> dict[str
     s1 = 1 if b1.points_into(el) else -1
     return {f"{q}.tau_a": s0 * e0, f"{q}.tau_b": s1 * e1, f"{q}.w_a": f0, f"{q}.w_b": f1,
             f"{q}.lossPower": s0 * e0 * f0 + s1 * e1 * f1}
-
-
-def _small(ex: sympy.Expr) -> bool:
-    return sympy.count_ops(ex) < 40
 
 
 def _generic(comp: Component, system: "ODESystem", q: str, e: sympy.Expr, f: sympy.Expr,
