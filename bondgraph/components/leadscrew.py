@@ -94,7 +94,7 @@ class LossyLeadScrew(Component):
     lead_angle: Any = None
     eta_drive: Any = 1.0
     eta_back: Any = 1.0
-    power_reg: Any = 1e-4
+    power_reg: Any = 1e-2
     PORTS: ClassVar = (("shaft", Domain.ROTATIONAL), ("nut", Domain.TRANSLATIONAL))
 
     def check(self) -> None:
