@@ -9,6 +9,7 @@ import math
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -227,16 +228,23 @@ def _write(run, path: Path) -> Path:  # type: ignore[no-untyped-def]
 
 
 @pytest.fixture(scope="module")
-def files(tmp_path_factory, nominal: SupervisorLog) -> dict[str, Path]:  # type: ignore[no-untyped-def]
+def files(tmp_path_factory, nominal: SupervisorLog) -> dict[str, Any]:  # type: ignore[no-untyped-def]
     from stages.cli import main
     d = tmp_path_factory.mktemp("sup")
+    # the wall meets the carriage where it slides: the first tick after 3.3 s at which the
+    # nominal run leaves the static friction band (|v| > vs; inside it the stage creeps at
+    # hundredths of a mm/s and a wall would build its force over tens of milliseconds)
+    c = nominal.counts
     k = 3300
-    side = 1 if nominal.counts[k + 1] > nominal.counts[k] else -1
+    while abs(c[k + 5] - c[k - 5]) / (10e-3 * CPM) < CALIBRATED.vs_pos:
+        k += 1
+    side = 1 if c[k + 1] > c[k] else -1
     hit = run_supervised(UNIT, _ref, 4.0, stiff=STIFF, soft=SOFT,
-                         wall=Wall(position=float(nominal.counts[k]) / CPM, side=side, t_on=3.3))
+                         wall=Wall(position=float(c[k]) / CPM, side=side, t_on=k * 1e-3))
     quiet = run_supervised(UNIT, _ref, 3.0, stiff=STIFF, soft=SOFT)
     out = {"nominal": write_supervisor_log(d / "nominal.csv", nominal),
-           "hit": _write(hit, d / "hit.csv"), "quiet": _write(quiet, d / "quiet.csv"), "dir": d}
+           "hit": _write(hit, d / "hit.csv"), "quiet": _write(quiet, d / "quiet.csv"), "dir": d,
+           "t_hit": k * 1e-3}
     assert main(["supervisor", "fit", str(out["nominal"]), "--out", str(d / "sup.json")]) == 0
     out["sup"] = d / "sup.json"
     return out
@@ -252,7 +260,7 @@ def test_fit_then_detect_writes_one_json_line_per_detection(files) -> None:  # t
     first = lines[0]
     assert set(first) == {"log", "time", "class"}
     assert first["log"] == "hit.csv" and first["class"] == "obstruction"
-    assert 3.3 <= first["time"] <= 3.32
+    assert files["t_hit"] <= first["time"] <= files["t_hit"] + 0.02
     assert all(d["log"] == "hit.csv" for d in lines)          # no line for the quiet log
 
 

@@ -4,8 +4,12 @@
 
 1. **the twin** (:meth:`~stages.supervisor.twin.TwinModel.fit`): drive gain, friction levels
    and damping per direction by least squares of the carriage force balance, with velocity and
-   acceleration from a Savitzky-Golay differentiator of the counts (41 ms, cubic); with current
-   logged, the quasi-static current law too;
+   acceleration from a Savitzky-Golay differentiator of the counts (cubic, over a third of the
+   mechanical time constant ``M / B``: 13 ms for the calibrated set, whose friction of a
+   thousand newtons changes the velocity within tens of milliseconds; a longer window blurs
+   the stick-slip transitions and biases every coefficient low), against the applied voltage
+   passed through the electrical lag ``L / R`` (0.77 ms, most of a tick); with current logged,
+   the quasi-static current law too;
 2. **the residual band** ``sigma(v)``: the nominal logs are replayed through the observer (with
    its friction adaptation on, as in service); ``sigma_hi`` is the RMS of the disturbance force
    while moving (``|v| > 2 v_sigma``), ``sigma_lo`` near standstill (``|v| < v_sigma``), where
@@ -38,7 +42,7 @@ import math
 from typing import Any, Sequence
 
 import numpy as np
-from scipy.signal import savgol_filter
+from scipy.signal import lfilter, savgol_filter
 
 from ..errors import StageSignalError
 from ..params import CALIBRATED, StageParams
@@ -95,14 +99,23 @@ def cusum_threshold(z: np.ndarray, k: float, dt: float, arl0: float, *, safety: 
                "largest_nominal_excursion": float(np.max(mx)), "h": h}
 
 
-def _derivatives(log: SupervisorLog, cpm: float) -> tuple[np.ndarray, ...]:
+def _window(tau_m: float, dt: float) -> int:
+    """Odd Savitzky-Golay window [samples] spanning about a third of ``tau_m`` [s], 7..41."""
+    n = int(round(tau_m / (3.0 * dt)))
+    return min(max(n + 1 - n % 2, 7), 41)
+
+
+def _derivatives(log: SupervisorLog, cpm: float, win: int, tau_e: float
+                 ) -> tuple[np.ndarray, ...]:
     x = log.counts / cpm
     dt = log.dt
-    win = 41 if log.n >= 41 else (log.n // 2) * 2 - 1
+    win = min(win, (log.n // 2) * 2 - 1)
     v = savgol_filter(x, win, 3, deriv=1, delta=dt)
     a = savgol_filter(x, win, 3, deriv=2, delta=dt)
-    Vm = 0.5 * (log.applied + log.voltage)          # the voltage around the sample
-    return x, v, a, Vm
+    # the drive force follows the applied voltage through the electrical lag L/R
+    al = math.exp(-dt / tau_e) if tau_e > 0 else 0.0
+    Ve = lfilter([1.0 - al], [1.0, -al], log.applied)
+    return x, v, a, Ve
 
 
 def fit_supervisor(logs: Sequence[SupervisorLog], *, params: StageParams = CALIBRATED,
@@ -151,7 +164,8 @@ def fit_supervisor(logs: Sequence[SupervisorLog], *, params: StageParams = CALIB
                                "nominal running")
     tw = base.twin
     cpm = tw.counts_per_metre
-    parts = [_derivatives(log, cpm) for log in logs]
+    win = _window(tw.M / max(tw.B_pos, tw.B_neg, 1e-9), base.dt)
+    parts = [_derivatives(log, cpm, win, params.L / params.R) for log in logs]
     v_all = np.concatenate([p[1] for p in parts])
     if np.max(np.abs(v_all)) < 10 * tw.v_reg:
         raise StageSignalError("fit_supervisor: the carriage hardly moves in the logs "

@@ -256,8 +256,7 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     s = ns.tanh(vh / tw.v_reg)
     wp = 0.5 + 0.5 * s
     wn = 0.5 - 0.5 * s
-    ep = ns.exp(-(vh / tw.vs_pos) ** 2)
-    en = ns.exp(-(vh / tw.vs_neg) ** 2)
+    ep, en = tw.decay(vh, ns)
     phi_p, phi_n = s * wp, s * wn
     fr = (phi_p * (tw.Fc_pos + tw.dS_pos * ep + S.ap) + phi_n * (tw.Fc_neg + tw.dS_neg * en + S.an)
           + vh * (wp * (tw.B_pos + S.bp) + wn * (tw.B_neg + S.bn)))
