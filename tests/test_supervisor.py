@@ -122,6 +122,9 @@ def test_fit_calibrates_the_twin_to_the_unit(fitted: SupervisorConfig) -> None:
     scale = nominal.M / true.M                   # M is kept: forces come out in its scale
     assert fitted.twin.G == pytest.approx(true.G * scale, rel=0.05)
     assert fitted.twin.B_pos == pytest.approx(true.B_pos * scale, rel=0.08)
+    for tag in ("pos", "neg"):                   # the breakaway level Fs = Fc + dS of the unit
+        fs = getattr(fitted.twin, f"Fc_{tag}") + getattr(fitted.twin, f"dS_{tag}")
+        assert fs == pytest.approx(getattr(UNIT, f"Fs_{tag}") * scale, rel=0.03)
     assert fitted.fitted and fitted.cusum_h > 0 and fitted.notes["seconds"] >= 24.9
 
 
