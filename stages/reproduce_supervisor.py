@@ -9,14 +9,12 @@ side. ``stage-twin reproduce`` prints it after the Figs. 2-5 table.
 
 Choices the paper leaves open (stated in the report):
 
-* reference ``x_r(t) = A (1 - cos(2 pi f t))`` (starts at rest), ``A = 0.31 mm``: the soft
-  controller then presses against the obstruction with the paper's soft error (0.535 mm);
-* stiff P controller ``K = 1e5 V/m`` (the paper's K = 0.1 V/um, ``Kd = 0``). With the calibrated
-  set's friction the carriage sticks at every reversal until the controller's voltage reaches
-  the breakaway voltage (4.76 V forwards, 6.68 V backwards), so the stiff error before the
-  obstruction cannot be below ``6.68 V / K = 0.067 mm`` for any amplitude: the paper's 0.051 mm
-  is not reachable with its own gain on this plant (the earlier, lighter-friction set gave it
-  at ``A = 0.34 mm``);
+* reference ``x_r(t) = A (1 - cos(2 pi f t))`` (starts at rest), ``A = 0.34 mm``: with the stiff
+  P controller ``K = 1e5 V/m`` (the paper's K = 0.1 V/um, ``Kd = 0``) the 0.5 Hz sine then lags
+  by at most about 0.051 mm, the paper's stiff error. The carriage sticks at every reversal until
+  the controller's voltage reaches the breakaway voltage, so the stiff error cannot be below
+  ``V_break / K`` (0.031 mm for the calibrated set's 3.11 V backwards); the report states that
+  floor;
 * soft controller ``K = 16.77 V / 0.535 mm = 3.13e4 V/m``: the paper's soft peak voltage and
   soft error are one P law pressing against the obstruction;
 * the obstruction is a rigid wall (``1e8 N/m``) placed at the carriage at 3.3 s (Fig. 8: to the
@@ -55,7 +53,7 @@ from .supervisor.loop import SupervisedRun, run_supervised
 __all__ = ["SupervisorRow", "SupervisorReport", "reproduce_supervisor", "AMPLITUDE", "K_STIFF",
            "K_SOFT", "WALL_STIFFNESS", "BASELINE_FLOOR"]
 
-AMPLITUDE = 0.31e-3            # [m]
+AMPLITUDE = 0.34e-3            # [m]
 K_STIFF = 1e5                  # [V/m]
 K_SOFT = 16.77 / 0.535e-3      # [V/m]
 WALL_STIFFNESS = 1e8           # [N/m]
