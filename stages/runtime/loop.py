@@ -347,6 +347,7 @@ def run_loop(backend: Backend, controllers: Mapping[Any, Any],
     sw = ModeSwitch.of({Mode(name): c for name, c in ctls.items()}, initial=Mode(mode))
     cstate = sw.init()
     sstate = supervisor.init() if supervisor is not None else None
+    sup_last: tuple[int, int, float] | None = None   # (tick, counts, applied) of its last step
     tstate = twin.init(sw) if twin is not None else None
     refs = _reference_table(reference, n_ticks, dt)
     faults: list[tuple[float, Trigger, str]] = []
@@ -463,8 +464,22 @@ def run_loop(backend: Backend, controllers: Mapping[Any, Any],
                         tstate = twin.step(tstate, t, r)
                     if supervisor is not None and life.armed \
                             and k % config.supervisor_every == 0:
+                        if sup_last is not None and config.supervisor_every == 1 \
+                                and k - sup_last[0] > 1:
+                            # skipped slots: the drive held its voltage and the carriage moved
+                            # on; step the supervisor through them (counts interpolated) so
+                            # its fixed-rate observer and encoder checks see no jump
+                            k_l, c_l, v_l = sup_last
+                            for kj in range(k_l + 1, k):
+                                tj = kj * dt
+                                cj = int(round(c_l + (counts - c_l) * (kj - k_l) / (k - k_l)))
+                                rj = refs[kj] if refs is not None else float(reference(tj))
+                                vj, sstate = supervisor.step(
+                                    sstate, tj, Measurement(tj, cj, cj / cpm, current), rj, v_l)
+                                events.extend(vj.events)
                         verdict, sstate = supervisor.step(
                             sstate, t, Measurement(t, counts, position, current), r, applied)
+                        sup_last = (k, counts, applied)
                         if verdict.events:
                             events.extend(verdict.events)
                         want = verdict.mode.value
