@@ -68,7 +68,7 @@ def _lambdify(args: tuple[Any, ...], exprs: list[sympy.Expr], cse: bool = False
             plain[sym] = q
             lst.append(q)
         lists.append(lst)
-    clean = [sympy.sympify(e).xreplace(plain) for e in exprs]
+    clean = [sympy.sympify(e, strict=True).xreplace(plain) for e in exprs]
     return sympy.lambdify(tuple(lists), clean, modules=_MATH, cse=cse and len(clean) <= 200,
                           docstring_limit=0, dummify=False)
 
