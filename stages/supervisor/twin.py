@@ -34,10 +34,13 @@ Examples
 >>> from stages import CALIBRATED
 >>> tw = TwinModel.from_params(CALIBRATED)
 >>> round(tw.M), round(tw.G), tw.friction_exponent
-(15857, 225, 0.0)
+(15857, 217, 0.0)
+>>> p = CALIBRATED                                   # G = Ka Kg eta_g xi / (R p) [N/V]
+>>> round(p.Ka * p.Kg * p.eta_g * p.xi / (p.R * p.screw_ratio))
+217
 >>> b_emf = tw.B_pos - CALIBRATED.b_pos              # the back-EMF's damping [N*s/m]
 >>> round(float(tw.friction(1e-3) - b_emf * 1e-3))  # inside the flat band: the breakaway level
-1070
+492
 """
 
 from __future__ import annotations
