@@ -186,6 +186,11 @@ class PWMChannel:
             if base is None:
                 raise HardwareError(f"{self.chip}/export: channel {ch} did not appear after the "
                                     "export; check the chip's npwm")
+            # the folder can show up before its attributes are usable (udev still creating or
+            # chmod-ing them): wait for them too, within the same deadline
+            attrs = [base / a for a in ("period", "duty_cycle", "enable")]
+            while not all(a.exists() for a in attrs) and time.monotonic() < deadline:
+                time.sleep(0.005)
         self.dir = base
         self.duty_attr = SysfsAttr(base / "duty_cycle")
         self.duty = -1
