@@ -12,8 +12,9 @@ with ``(Fc, Fs, vs, b)`` taken from :attr:`FrictionLaw.positive` for ``v > 0`` a
 * ``BAND``: ``g(s) = max(1 - s, 0)``, a linear decay that ends at ``|v| = vs``. With
   ``Fs = Fc + b * vs`` (:meth:`FrictionBranch.flat_band`) the force is exactly flat, ``Fs``, for
   ``|v| < vs`` and ``Fc + b |v|`` (linear, viscous) beyond: ``F = sign(v) max(Fs, Fc + b |v|)``,
-  the shape of a friction curve with a static band (the stage paper's Fig. 2a). ``F`` is the force (torque) the friction *absorbs*, i.e.
-it opposes the motion: ``F * v >= 0``. At rest the friction can hold any force up to the breakaway
+  the shape of a friction curve with a static band (the stage paper's Fig. 2a).
+
+``F`` is the force (torque) the friction *absorbs*, i.e. it opposes the motion: ``F * v >= 0``. At rest the friction can hold any force up to the breakaway
 force ``Fs`` of the direction the applied force pushes to.
 
 Two realisations of the same law are built on it:
