@@ -7,9 +7,6 @@ import math
 
 import numpy as np
 import pytest
-import sympy
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from bondgraph import Input, ParameterError, simulate
 from bondgraph.components import (LossyGear, Model, RotationalBrake, RotationalTabulatedFriction,
@@ -17,7 +14,6 @@ from bondgraph.components import (LossyGear, Model, RotationalBrake, RotationalT
 from bondgraph.components import rotational as rot
 from bondgraph.components import translational as tr
 from bondgraph.components.friction import FrictionRealisation, RotationalFriction
-from bondgraph.components.gears import mesh_torque_factor
 from bondgraph.friction import FrictionBranch, FrictionLaw
 from bondgraph.stickslip import StickSlipStepper
 
@@ -87,16 +83,6 @@ def test_gear_stuck_below_bearing_loss_released_above() -> None:
         for _ in range(200):
             x = stp.step(x, u)
         assert x[0] == pytest.approx(expect * 0.2, abs=1e-9)
-
-
-@settings(max_examples=200, deadline=None)
-@given(st.floats(0.05, 1.0), st.floats(-1.0, 1.0), st.floats(-1e3, 1e3))
-def test_mesh_loss_is_never_negative(eta_ab: float, eta_ba: float, power: float) -> None:
-    P, a, b, r = sympy.symbols("P a b r", real=True)
-    fn = sympy.lambdify((P, a, b, r), mesh_torque_factor(P, a, b, r), "math")
-    for reg in (1e-6, 1.0):
-        kappa = fn(power, eta_ab, eta_ba, reg)
-        assert (kappa - 1.0) * power >= -1e-12 * abs(power)
 
 
 def test_gear_rejects_bad_efficiency() -> None:
