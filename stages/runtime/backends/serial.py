@@ -230,6 +230,12 @@ class SerialLink:
             self.send(0.0)
         if not self._poll(self.config.reply_timeout):
             self.lost += 1
+            # no status yet: the first command may have been lost in line noise (a partial
+            # frame swallows it); keep asking until the link timeout, then it is a silent peer
+            while self.status is None and self.clock.now() - self.t_status \
+                    <= self.config.link_timeout:
+                self.send(self.duty if self.enabled else 0.0)
+                self._poll(self.config.reply_timeout)
         now = self.clock.now()
         if self.status is None or now - self.t_status > self.config.link_timeout:
             raise HardwareError(f"serial port {self.config.port}: no valid status from the "
