@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bondgraph.codegen import compiler_available
 from stages import PDController
 from stages.logs import read_log
 from stages.runtime import LoopConfig, SafetyLimits, Trigger, run_loop
@@ -29,6 +30,10 @@ from stages.runtime.backends.serial import SerialConfig, serial_backend
 from stages.runtime.scenario import read_columns
 
 ROOT = Path(__file__).resolve().parent.parent
+# the emulators simulate the stage in real time: without the compiled plant (the 'codegen' extra
+# and a C compiler) the pure-Python stepper is about 100x too slow to keep up with 1 kHz
+pytestmark = pytest.mark.skipif(not compiler_available(), reason="the real-time plant emulator "
+                                "needs the compiled stepper (pip install -e '.[codegen]' and gcc)")
 CPM = 2.1e7
 # the CI machine is shared: deadlines will be missed; these runs test behaviour, not timing
 RELAXED = SafetyLimits(max_overruns=10 ** 6, watchdog=1.0)
