@@ -78,6 +78,9 @@ class ODESystem:
         expressions of states, inputs and parameters, filled in by a component model's
         ``compile``; see :meth:`variable` (which also knows ``"<element>.effort"`` and
         ``"<element>.flow"`` of every bond-graph element).
+    hard_stops : tuple of HardStopSpec
+        The hard stops of a component model (:mod:`bondgraph.components.stops`), enforced by
+        :func:`~bondgraph.simulate.simulate` with events; their force inputs are its own.
     """
 
     name: str
@@ -92,6 +95,7 @@ class ODESystem:
     blocks: "tuple[AlgebraicBlock, ...]" = ()
     loops: "tuple[LoopReport, ...]" = field(default=(), compare=False, repr=False)
     variables: tuple[Output, ...] = field(default=(), compare=False, repr=False)
+    hard_stops: tuple[Any, ...] = field(default=(), compare=False, repr=False)
 
     def __getstate__(self) -> dict[str, Any]:
         # lambdified functions cached by bondgraph.numeric do not pickle; they are rebuilt

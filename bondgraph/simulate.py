@@ -11,12 +11,13 @@ import numpy as np
 
 from .errors import AlgebraicSolveError, BondGraphError, InputError, ModelError, SimulationError
 from .numeric import BoundModel
-from .signals import Signal, as_signal
+from .events import Event, EventRecord
+from .signals import Constant, Signal, as_signal
 
 if TYPE_CHECKING:  # pragma: no cover
     from .odesystem import ODESystem
 
-__all__ = ["simulate", "SimulationResult", "Status"]
+__all__ = ["simulate", "SimulationResult", "Status", "Event", "EventRecord"]
 
 _SEGMENT_LIMIT = 5000  # above this many input jumps, bound the step instead of restarting
 
@@ -48,6 +49,8 @@ class SimulationResult:
         Inputs as applied.
     status : Status
         Success or failure; ``message`` says why.
+    events : tuple of EventRecord
+        Located events in time order (the ``events=`` of :func:`simulate`, hard-stop impacts).
     """
 
     system: "ODESystem"
@@ -59,6 +62,7 @@ class SimulationResult:
     message: str = ""
     n_rhs: int = 0
     p: np.ndarray | None = None
+    events: tuple[EventRecord, ...] = ()
 
     def __getitem__(self, name: str) -> np.ndarray:
         s = self.system
@@ -99,12 +103,19 @@ class SimulationResult:
         return axes
 
 
-def _signals(system: "ODESystem", inputs: Mapping[Any, Any] | None) -> list[Signal]:
+def _signals(system: "ODESystem", inputs: Mapping[Any, Any] | None,
+             own: Sequence[str] = ()) -> list[Signal]:
     given = dict(inputs or {})
     sig: list[Signal | None] = [None] * len(system.inputs)
     for k, v in given.items():
         i = system.input_index(k)
+        if system.inputs[i].name in own:
+            raise InputError(f"system {system.name!r}: input {system.inputs[i].name!r} is the "
+                             "contact force of a hard stop, set by simulate itself; do not "
+                             "pass it in inputs=")
         sig[i] = as_signal(v, system.inputs[i].name)
+    for name in own:
+        sig[system.input_names.index(name)] = Constant(0.0)
     missing = [system.inputs[i].name for i, s in enumerate(sig) if s is None]
     if missing:
         raise InputError(f"system {system.name!r}: no value given for input(s) "
@@ -117,7 +128,8 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
              inputs: Mapping[Any, Any] | None = None, x0: Any = None,
              params: Mapping[Any, float] | None = None, t_eval: Any = None,
              method: str = "LSODA", rtol: float = 1e-8, atol: float = 1e-10,
-             max_step: float = np.inf, throw: bool = False) -> SimulationResult:
+             max_step: float = np.inf, throw: bool = False,
+             events: Sequence[Event] | None = None) -> SimulationResult:
     """Simulate ``system`` over ``t_span`` with scipy's ``solve_ivp``.
 
     Parameters
@@ -149,6 +161,13 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
         ``status=Status.FAILED``, the trajectory up to the failure, and a ``message`` naming the
         time and the state that diverged; with ``True`` a :class:`SimulationError` with that
         message is raised instead.
+    events : sequence of Event, optional
+        Guards whose zero crossings are located (to the solver's precision, by root finding on
+        its dense output) and listed in ``result.events``; a terminal one ends the run at its
+        crossing (``message`` names it). See :mod:`bondgraph.events`. The hard stops of a
+        component model (:mod:`bondgraph.components.stops`) are always enforced: their
+        impacts, rests and releases are listed too, and their contact forces (the inputs
+        ``"<stop>.f"``) are set here, not by the caller.
 
     Returns
     -------
@@ -174,13 +193,17 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
     (<Status.SUCCESS: 'success'>, 0.632121)
     """
     from scipy.integrate import solve_ivp  # imported on use: keeps `import bondgraph` light
+    from .events import StopEngine, guard_function
     t0, t1 = _span(t_span)
     model = BoundModel(system, params)
-    sigs = _signals(system, inputs)
+    stops = StopEngine(system, model) if system.hard_stops else None
+    sigs = _signals(system, inputs, () if stops is None else [s.force_input for s in stops.specs])
     xs = system.state_vector(x0)
     te = np.linspace(t0, t1, 501) if t_eval is None else _t_eval(t_eval, t0, t1)
     if method in _EXPLICIT and 0 < system.n_states <= 200:
         _warn_if_stiff(system, model, xs, sigs, t0, t1, method)
+    user_events = _events(events)
+    guards = [guard_function(system, ev, model._plist) for ev in user_events]
     bps = sorted({float(b) for s in sigs for b in s.breakpoints if t0 < b < t1})
     segments = [t0, *bps, t1] if len(bps) <= _SEGMENT_LIMIT else [t0, t1]
     if len(bps) > _SEGMENT_LIMIT:
@@ -188,18 +211,26 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
     n_rhs = 0
     ts: list[np.ndarray] = []
     xsol: list[np.ndarray] = []
+    usol: list[np.ndarray] = []
+    records: list[EventRecord] = []
     use_jac = method in ("LSODA", "BDF", "Radau")
     reached: list[Any] = [t0, xs]  # the last time and state the solver evaluated
+    if stops is not None:
+        stops.start(xs, np.array([s(t0) for s in sigs]))
     for a, b in zip(segments[:-1], segments[1:]):
         frozen = [s.value_on(a, b) for s in sigs]
 
         def u_at(t: float, frozen: list[float | None] = frozen) -> np.ndarray:
             return np.array([f if f is not None else s(t) for f, s in zip(frozen, sigs)])
 
+        def u_full(t: float, x: np.ndarray) -> np.ndarray:
+            u = u_at(t)
+            return stops.inputs(x, u) if stops is not None and stops.resting else u
+
         def fun(t: float, x: np.ndarray) -> np.ndarray:
             reached[0], reached[1] = t, x
-            u = u_at(t)
             try:
+                u = u_full(t, x)
                 dx = model.rhs(x, u)
             except AlgebraicSolveError as exc:  # an implicit block: name the time
                 raise AlgebraicSolveError(f"system {system.name!r}: {exc} at t = {t:.9g} s"
@@ -215,44 +246,119 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
 
         last = b == t1
         mask = (te >= a) & ((te <= b) if last else (te < b))
-        pts = te[mask]
+        pts_all = te[mask]
         if system.n_states == 0:
-            ts.append(pts)
-            xsol.append(np.zeros((0, pts.size)))
+            ts.append(pts_all)
+            xsol.append(np.zeros((0, pts_all.size)))
+            usol.append(np.array([[s(tk) for tk in pts_all] for s in sigs]).reshape(
+                len(sigs), pts_all.size))
             continue
-        kw: dict[str, Any] = dict(method=method, rtol=rtol, atol=atol, max_step=max_step,
-                                  t_eval=np.concatenate([pts, [b]]) if pts.size == 0 or pts[-1] < b else pts)
-        if use_jac:
-            kw["jac"] = jac
-        try:
-            sol = solve_ivp(fun, (a, b), xs, **kw)
-        except _Diverged as d:
-            what = (f"the derivative of state {system.state_names[d.index]!r} is "
-                    f"{d.dx[d.index]}" if d.exc is None else
-                    f"evaluating the right-hand side raised {type(d.exc).__name__}: {d.exc}")
-            msg = (f"system {system.name!r}: {method} failed at t={d.t:.9g}: {what} (state "
-                   f"{_state_text(system, d.x)}; largest {_largest(system, d.x)}); the model "
-                   "diverged, or a parameter or input is out of range")
-            return _failed(system, model, sigs, ts, xsol, d.t, d.x, msg, n_rhs, throw, d.exc)
-        except BondGraphError:
-            raise  # already ours and specific (e.g. an input function's InputError)
-        except (ValueError, ZeroDivisionError, OverflowError, ArithmeticError) as exc:
-            raise SimulationError(f"system {system.name!r}: the solver failed at t in [{a}, {b}]:"
-                                  f" {type(exc).__name__}: {exc}") from exc
-        n_rhs += int(sol.nfev)
-        if sol.status < 0:
-            tf, xf = float(reached[0]), np.asarray(reached[1], dtype=float)
-            msg = (f"system {system.name!r}: {method} failed at t={tf:.9g}: {sol.message}; "
-                   f"largest state {_largest(system, xf)}; try a smaller max_step, looser "
-                   "tolerances or a stiff method (BDF, Radau)")
-            return _failed(system, model, sigs, ts + [sol.t], xsol + [sol.y], tf, xf, msg,
-                           n_rhs, throw)
-        xs = sol.y[:, -1].copy()
-        keep = np.isin(sol.t, pts)
-        ts.append(sol.t[keep])
-        xsol.append(sol.y[:, keep])
+        ta = a
+        while True:
+            pts = pts_all[pts_all > ts[-1][-1]] if ts and ts[-1].size and ts[-1][-1] >= ta \
+                else pts_all[pts_all >= ta]
+            ev_fns: list[Any] = []
+            for ev, g in zip(user_events, guards):
+                def efn(t: float, x: np.ndarray, g: Any = g) -> float:
+                    return g(t, x, u_full(t, x))
+                efn.terminal, efn.direction = ev.terminal, ev.direction  # type: ignore[attr-defined]
+                ev_fns.append(efn)
+            stop_ev = stops.events(u_at) if stops is not None else []
+            ev_fns += [fn for fn, _, _ in stop_ev]
+            kw: dict[str, Any] = dict(method=method, rtol=rtol, atol=atol, max_step=max_step,
+                                      t_eval=np.concatenate([pts, [b]])
+                                      if pts.size == 0 or pts[-1] < b else pts)
+            if use_jac and not (stops is not None and stops.resting):
+                kw["jac"] = jac
+            if ev_fns:
+                kw["events"] = ev_fns
+            try:
+                sol = solve_ivp(fun, (ta, b), xs, **kw)
+            except _Diverged as d:
+                what = (f"the derivative of state {system.state_names[d.index]!r} is "
+                        f"{d.dx[d.index]}" if d.exc is None else
+                        f"evaluating the right-hand side raised {type(d.exc).__name__}: {d.exc}")
+                msg = (f"system {system.name!r}: {method} failed at t={d.t:.9g}: {what} (state "
+                       f"{_state_text(system, d.x)}; largest {_largest(system, d.x)}); the "
+                       "model diverged, or a parameter or input is out of range")
+                return _failed(system, model, sigs, ts, xsol, d.t, d.x, msg, n_rhs, throw,
+                               d.exc, records)
+            except BondGraphError:
+                raise  # already ours and specific (e.g. an input function's InputError)
+            except (ValueError, ZeroDivisionError, OverflowError, ArithmeticError) as exc:
+                raise SimulationError(f"system {system.name!r}: the solver failed at t in "
+                                      f"[{ta}, {b}]: {type(exc).__name__}: {exc}") from exc
+            n_rhs += int(sol.nfev)
+            if sol.status < 0:
+                tf, xf = float(reached[0]), np.asarray(reached[1], dtype=float)
+                msg = (f"system {system.name!r}: {method} failed at t={tf:.9g}: {sol.message}; "
+                       f"largest state {_largest(system, xf)}; try a smaller max_step, looser "
+                       "tolerances or a stiff method (BDF, Radau)")
+                return _failed(system, model, sigs, ts + [sol.t], xsol + [sol.y], tf, xf, msg,
+                               n_rhs, throw, None, records)
+            st = np.asarray(sol.t, dtype=float).reshape(-1)
+            sy = np.asarray(sol.y, dtype=float).reshape(system.n_states, st.size)
+            keep = np.isin(st, pts)
+            ts.append(st[keep])
+            xsol.append(sy[:, keep])
+            usol.append(np.array([u_full(tk, xk) for tk, xk in zip(st[keep], sy[:, keep].T)]
+                                 ).T.reshape(len(sigs), int(keep.sum())))
+            hit = _first_terminal(sol, [e.terminal for e in user_events] + [True] * len(stop_ev))
+            for j, ev in enumerate(user_events):
+                for tk, yk in zip(sol.t_events[j], sol.y_events[j]):
+                    if hit is None or tk <= hit[1]:
+                        records.append(EventRecord(ev.name, float(tk), yk.copy(), yk.copy()))
+            if hit is None:
+                xs = sol.y[:, -1].copy()
+                break
+            j, t_hit, x_hit = hit
+            if j < len(user_events):  # a terminal user event ends the run there
+                ts.append(np.array([t_hit]))
+                xsol.append(x_hit.reshape(-1, 1))
+                usol.append(u_full(t_hit, x_hit).reshape(-1, 1))
+                records.sort(key=lambda r: r.t)
+                return _result(system, model, sigs, np.concatenate(ts),
+                               np.concatenate(xsol, axis=1), Status.SUCCESS,
+                               f"terminated by event {user_events[j].name!r} at t={t_hit:.9g}",
+                               n_rhs, np.concatenate(usol, axis=1), tuple(records))
+            assert stops is not None
+            _, i, kind = stop_ev[j - len(user_events)]
+            if stops.count >= _MAX_STOP_EVENTS:
+                raise SimulationError(
+                    f"system {system.name!r}: more than {_MAX_STOP_EVENTS} hard-stop events "
+                    f"by t={t_hit:.9g} (stop {stops.specs[i].name!r} chatters); raise its "
+                    "v_rest so that slow rebounds come to rest")
+            x_new, label = stops.act(i, kind, t_hit, x_hit, u_at(t_hit))
+            records.append(EventRecord(label, float(t_hit), x_hit.copy(), x_new.copy()))
+            xs, ta = x_new, t_hit
     return _result(system, model, sigs, np.concatenate(ts), np.concatenate(xsol, axis=1),
-                   Status.SUCCESS, "", n_rhs)
+                   Status.SUCCESS, "", n_rhs, np.concatenate(usol, axis=1), tuple(records))
+
+
+_MAX_STOP_EVENTS = 10000
+
+
+def _events(events: Sequence[Event] | None) -> tuple[Event, ...]:
+    evs = tuple(events or ())
+    for e in evs:
+        if not isinstance(e, Event):
+            raise ModelError(f"events= takes bondgraph.events.Event objects, got {e!r}")
+    names = [e.name for e in evs]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ModelError(f"two events are named {dup[0]!r}; give each a distinct name")
+    return evs
+
+
+def _first_terminal(sol: Any, terminal: Sequence[bool]) -> tuple[int, float, np.ndarray] | None:
+    """The terminal event that ended a ``solve_ivp`` run: (index, time, state)."""
+    if sol.status != 1:
+        return None
+    best: tuple[int, float, np.ndarray] | None = None
+    for j, (tk, yk) in enumerate(zip(sol.t_events, sol.y_events)):
+        if terminal[j] and len(tk) and (best is None or tk[0] < best[1]):
+            best = (j, float(tk[0]), np.array(yk[0], dtype=float))
+    return best
 
 
 _EXPLICIT = ("RK45", "RK23", "DOP853")
@@ -331,7 +437,8 @@ def _largest(system: "ODESystem", x: np.ndarray) -> str:
 
 def _failed(system: "ODESystem", model: BoundModel, sigs: list[Signal], ts: list[np.ndarray],
             xsol: list[np.ndarray], tf: float, xf: np.ndarray, msg: str, n_rhs: int,
-            throw: bool, cause: Exception | None = None) -> SimulationResult:
+            throw: bool, cause: Exception | None = None,
+            records: Sequence[EventRecord] = ()) -> SimulationResult:
     """The result of a failed run: the trajectory kept so far plus the last state reached."""
     if throw:
         raise SimulationError(msg) from cause
@@ -341,12 +448,15 @@ def _failed(system: "ODESystem", model: BoundModel, sigs: list[Signal], ts: list
         t = np.append(t, tf)
         x = np.concatenate([x, np.asarray(xf, float).reshape(-1, 1)], axis=1)
     keep = np.isfinite(x).all(axis=0)
-    return _result(system, model, sigs, t[keep], x[:, keep], Status.FAILED, msg, n_rhs)
+    return _result(system, model, sigs, t[keep], x[:, keep], Status.FAILED, msg, n_rhs,
+                   None, tuple(records))
 
 
 def _result(system: "ODESystem", model: BoundModel, sigs: list[Signal], t: np.ndarray,
-            x: np.ndarray, status: Status, msg: str, n_rhs: int) -> SimulationResult:
-    U = np.array([[s(tk) for tk in t] for s in sigs]).reshape(len(sigs), t.size)
+            x: np.ndarray, status: Status, msg: str, n_rhs: int, U: np.ndarray | None = None,
+            records: tuple[EventRecord, ...] = ()) -> SimulationResult:
+    if U is None or U.shape != (len(sigs), t.size):
+        U = np.array([[s(tk) for tk in t] for s in sigs]).reshape(len(sigs), t.size)
     Y = (model.outputs_batch(x, U) if system.outputs and t.size else
          np.zeros((len(system.outputs), t.size)))
-    return SimulationResult(system, t, x, Y, U, status, msg, n_rhs, model.p)
+    return SimulationResult(system, t, x, Y, U, status, msg, n_rhs, model.p, records)

@@ -15,6 +15,8 @@ from .sensors import (AngleSensor, CurrentSensor, ForceSensor, PositionSensor, P
                       RelativeVelocitySensor, SpeedSensor, TorqueSensor, VelocitySensor,
                       VoltageSensor)
 from .springdamper import RotationalSpringDamper, TranslationalSpringDamper
+from .stops import (RotationalElastoGap, RotationalHardStop, TranslationalElastoGap,
+                    TranslationalHardStop)
 
 __all__ = [
     "BuildContext", "Component", "Domain", "Model", "Port", "Subsystem",
@@ -22,6 +24,7 @@ __all__ = [
     "Capacitor", "CurrentSource", "Ground", "Inductor", "Resistor", "VoltageSource",
     "EMF", "DCMotor", "IdealGear", "LeadScrew", "LossyGear",
     "RotationalSpringDamper", "TranslationalSpringDamper",
+    "TranslationalElastoGap", "RotationalElastoGap", "TranslationalHardStop", "RotationalHardStop",
     "TabulatedFrictionLaw", "RotationalTabulatedFriction", "TranslationalTabulatedFriction",
     "RotationalBrake", "TranslationalBrake",
     "AngleSensor", "CurrentSensor", "ForceSensor", "PositionSensor", "PotentialSensor",

@@ -203,6 +203,19 @@ class BuildContext:
         self._members = members
         self._nodes: dict[Port, Junction] = {}
         self._count = 0
+        self.bindings: dict[Any, Any] = {}
+        self.hard_stops: list[Any] = []
+
+    def bind(self, placeholder: Input, expr: Any) -> None:
+        """Replace the input ``placeholder`` by ``expr`` (of states and parameters) after the
+        derivation: for a law that needs another element's state, e.g. the bound of an elastic
+        gap's damper force, which is its spring force."""
+        self.bindings[placeholder.symbol] = as_expr(expr)
+
+    def hard_stop(self, spec: Any) -> None:
+        """Register a hard stop (a :class:`~bondgraph.components.stops.HardStopSpec`) that
+        :func:`bondgraph.simulate.simulate` enforces with events."""
+        self.hard_stops.append(spec)
 
     def qual(self, comp: Component) -> str:
         """Qualified name of a component (``"stage.motor.R"``)."""
@@ -345,7 +358,7 @@ class Model:
         pass-through junctions) is removed, see :mod:`bondgraph.simplify`; the equations are the
         same either way.
         """
-        bg = _translate(self)[0]
+        bg = _translate(self)[0][0]
         if simplify:
             from ..simplify import simplify as _simplify
             bg = _simplify(bg)
@@ -367,12 +380,33 @@ class Model:
         """
         from dataclasses import replace as _replace
         from .variables import component_variables
-        bg, leaves, qual = _translate(self)
+        (bg, leaves, qual), ctx = _translate(self)
         if simplify:
             from ..simplify import simplify as _simplify
             bg = _simplify(bg)
-        system = bg.compile(algebraic=algebraic, check_units=check_units)
-        return _replace(system, variables=component_variables(system, leaves, qual))
+        system = _bind_inputs(bg.compile(algebraic=algebraic, check_units=check_units),
+                              ctx.bindings)
+        return _replace(system, variables=component_variables(system, leaves, qual),
+                        hard_stops=tuple(ctx.hard_stops))
+
+
+def _bind_inputs(system: Any, bindings: Mapping[Any, Any]) -> Any:
+    """``system`` with the placeholder inputs of ``bindings`` replaced by their expressions."""
+    if not bindings:
+        return system
+    from dataclasses import replace as _replace
+    from ..symbols import Output
+
+    def sub(ex: Any) -> Any:
+        return ex.xreplace(bindings) if ex.free_symbols & bindings.keys() else ex
+    for b in system.blocks:
+        if any(r.free_symbols & bindings.keys() for r in b.residuals):
+            raise ModelError(f"model {system.name!r}: an implicit algebraic block uses the "
+                             "bound of an elastic gap; compile with algebraic='symbolic'")
+    return _replace(system, inputs=tuple(u for u in system.inputs if u.symbol not in bindings),
+                    rhs=tuple(sub(r) for r in system.rhs),
+                    outputs=tuple(Output(o.name, sub(o.expr), o.unit) for o in system.outputs),
+                    bond_values=tuple((sub(e), sub(f)) for e, f in system.bond_values))
 
 
 def _flatten(model: Model, prefix: str, qual: dict[int, str], leaves: list[Component],
@@ -403,7 +437,8 @@ def _flatten(model: Model, prefix: str, qual: dict[int, str], leaves: list[Compo
             uf.union(a, b)
 
 
-def _translate(model: Model) -> tuple[BondGraph, list[Component], dict[int, str]]:
+def _translate(model: Model) -> tuple[tuple[BondGraph, list[Component], dict[int, str]],
+                                      "BuildContext"]:
     qual: dict[int, str] = {}
     leaves: list[Component] = []
     uf = _UnionFind()
@@ -424,7 +459,7 @@ def _translate(model: Model) -> tuple[BondGraph, list[Component], dict[int, str]
     ctx = BuildContext(bg, qual, uf, members)
     for comp in leaves:
         comp.build(ctx)
-    return bg, leaves, qual
+    return (bg, leaves, qual), ctx
 
 
 def _check_references(name: str, leaves: Sequence[Component], uf: _UnionFind,
