@@ -225,12 +225,9 @@ class StopEngine:
         out: list[Any] = []
         for i, (s, ix, mode) in enumerate(zip(self.specs, self.ix, self.modes)):
             if mode == FREE:
-                if math.isfinite(s.upper):
-                    out.append((_guard(lambda t, x, ix=ix, lim=s.upper: x[ix] - lim, 1), i,
-                                AT_UPPER))
-                if math.isfinite(s.lower):
-                    out.append((_guard(lambda t, x, ix=ix, lim=s.lower: x[ix] - lim, -1), i,
-                                AT_LOWER))
+                for lim, sense, kind in ((s.upper, 1, AT_UPPER), (s.lower, -1, AT_LOWER)):
+                    if math.isfinite(lim):
+                        out.append((_guard(_limit(ix, lim), sense), i, kind))
             else:
                 def lift(t: float, x: np.ndarray, i: int = i) -> float:
                     return self.normal(i, x, self.inputs(x, u_at(t)))
@@ -279,6 +276,12 @@ class StopEngine:
         if self._try_rest(i, kind, x, u):
             return x, f"{s.name}.rest"
         return x, f"{s.name}.impact"
+
+
+def _limit(ix: int, lim: float) -> Callable[[float, np.ndarray], float]:
+    def g(t: float, x: np.ndarray) -> float:
+        return float(x[ix] - lim)
+    return g
 
 
 def _guard(fn: Callable[[float, np.ndarray], float], direction: int
