@@ -303,7 +303,7 @@ def _compile(friction: FrictionModel, exponent: float, wall_side: int | None) ->
     mot = m.add(_StageMotor("motor", R=p.R, L=p.L, Kb=p.Kb, Ka=p.Ka, J=p.J))
     gear = m.add(_LossyGear("gear", ratio=p.Kg, eta_drive=p.eta_g, eta_back=p.eta_g_back))
     screw = m.add(LossyLeadScrew("screw", r_s=p.r_s, lead_angle=p.lam, eta_drive=p.xi,
-                                 eta_back=p.xi_back))
+                                 eta_back=p.xi_back, power_reg=1e-2))  # the stage's value
     cart = m.add(tr.Mass("carriage", m=p.m))
     real = (FrictionRealisation.SMOOTH if friction is FrictionModel.SMOOTH
             else FrictionRealisation.INPUT)

@@ -122,7 +122,7 @@ class TranslationalFriction(_Friction):
 
     name: str
     law: FrictionLaw = None  # type: ignore[assignment]
-    v_reg: float = 1e-4
+    v_reg: float = 1e-6
     realisation: FrictionRealisation = FrictionRealisation.SMOOTH
     DOMAIN: ClassVar = Domain.TRANSLATIONAL
     FORCE_UNIT: ClassVar = "N"
@@ -141,7 +141,7 @@ class RotationalFriction(_Friction):
 
     name: str
     law: FrictionLaw = None  # type: ignore[assignment]
-    v_reg: float = 1e-4
+    v_reg: float = 1e-6
     realisation: FrictionRealisation = FrictionRealisation.SMOOTH
     DOMAIN: ClassVar = Domain.ROTATIONAL
     FORCE_UNIT: ClassVar = "N*m"

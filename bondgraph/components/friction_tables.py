@@ -202,7 +202,7 @@ class TranslationalTabulatedFriction(_Tabulated):
 
     name: str
     law: TabulatedFrictionLaw = None  # type: ignore[assignment]
-    v_reg: float = 1e-4
+    v_reg: float = 1e-6
     DOMAIN: ClassVar = Domain.TRANSLATIONAL
     FORCE_UNIT: ClassVar = "N"
     VEL_UNIT: ClassVar = "m/s"
@@ -218,7 +218,7 @@ class RotationalTabulatedFriction(_Tabulated):
 
     name: str
     law: TabulatedFrictionLaw = None  # type: ignore[assignment]
-    v_reg: float = 1e-4
+    v_reg: float = 1e-6
     DOMAIN: ClassVar = Domain.ROTATIONAL
     FORCE_UNIT: ClassVar = "N*m"
     VEL_UNIT: ClassVar = "rad/s"
@@ -266,7 +266,7 @@ class TranslationalBrake(_Brake):
     name: str
     law: FrictionLaw = None  # type: ignore[assignment]
     normal_force: Any = 0.0
-    v_reg: float = 1e-4
+    v_reg: float = 1e-6
     DOMAIN: ClassVar = Domain.TRANSLATIONAL
     FORCE_UNIT: ClassVar = "N"
     VEL_UNIT: ClassVar = "m/s"
@@ -285,7 +285,7 @@ class RotationalBrake(_Brake):
     name: str
     law: FrictionLaw = None  # type: ignore[assignment]
     normal_force: Any = 0.0
-    v_reg: float = 1e-4
+    v_reg: float = 1e-6
     DOMAIN: ClassVar = Domain.ROTATIONAL
     FORCE_UNIT: ClassVar = "N*m"
     VEL_UNIT: ClassVar = "rad/s"

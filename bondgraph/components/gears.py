@@ -100,7 +100,7 @@ class LossyGear(Component):
     eta_ba: Any = 1.0
     power_reg: Any = 1e-6
     bearing: FrictionLaw | None = None
-    v_reg: float = 1e-4
+    v_reg: float = 1e-6
     realisation: FrictionRealisation = FrictionRealisation.SMOOTH
     PORTS: ClassVar = (("flange_a", Domain.ROTATIONAL), ("flange_b", Domain.ROTATIONAL))
 

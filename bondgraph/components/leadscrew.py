@@ -114,7 +114,15 @@ class LossyLeadScrew(Component):
     Connectors: ``shaft`` (rotational), ``nut`` (translational).
     Parameters: ``lead`` [m/rev] or ``r_s`` [m] and ``lead_angle`` [rad]; ``eta_drive`` [-] in
     (0, 1]; ``eta_back`` [-] <= 1 (<= 0: self-locking); ``power_reg`` [W] (> 0, width of the
-    regularised direction switch).
+    regularised direction switch; default 1e-6 W, as :class:`~bondgraph.components.LossyGear`).
+
+    The error of the regularised switch is first order in ``power_reg``: about
+    ``0.5 * power_reg / P`` of the range for a motion whose transmitted power is of order ``P``
+    [W] (1e-2 W gave 5e-3 of range on a 10 mW screw, 1e-6 W gives 5e-7; see
+    ``docs/regularisation.md`` and ``benchmarks/regularisation.py``). The solver cost hardly
+    changes with it under LSODA/BDF. The Karnopp stepper's hold-force iteration (stick-slip
+    realisation of a friction behind the screw) converges less well on a very sharp switch:
+    such models may keep a coarser value (the stage keeps 1e-2 W).
     """
 
     name: str
@@ -123,7 +131,7 @@ class LossyLeadScrew(Component):
     lead_angle: Any = None
     eta_drive: Any = 1.0
     eta_back: Any = 1.0
-    power_reg: Any = 1e-2
+    power_reg: Any = 1e-6
     PORTS: ClassVar = (("shaft", Domain.ROTATIONAL), ("nut", Domain.TRANSLATIONAL))
 
     def check(self) -> None:

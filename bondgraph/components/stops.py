@@ -4,9 +4,8 @@ Both act on the relative motion ``s_rel = s_b - s_a`` (``phi_rel`` for rotation)
 every two-flange element, report the force ``f`` acting on ``flange_b`` (negative when it
 pushes ``flange_b`` away from ``flange_a``, Modelica's sign).
 
-Elastic gap (Modelica's ``ElastoGap``)
---------------------------------------
-Contact while ``s_rel < s_rel0`` (the flanges overlap by ``delta = s_rel0 - s_rel > 0``)::
+*Elastic gap* (Modelica's ``ElastoGap``): contact while ``s_rel < s_rel0`` (the flanges
+overlap by ``delta = s_rel0 - s_rel > 0``)::
 
     f_c = -c * delta**n                      (spring, only in contact)
     f_d = clip(d * v_rel, f_c, -f_c)         (damper, bounded by the spring force)
@@ -21,10 +20,8 @@ and an R (law ``f_d``, its bound ``-f_c`` written in the C's state after derivat
 An undamped linear gap (``n = 1``, ``d = 0``) holds a mass ``m`` that hits it for
 ``pi * sqrt(m / c)`` and returns it at the speed it arrived with.
 
-Hard stop (event realisation)
------------------------------
-``s_min <= s_rel <= s_max`` is kept exactly: the contact force is the input ``"<stop>.f"``,
-supplied by :func:`bondgraph.simulate.simulate` itself (the user never gives it). Between
+*Hard stop* (event realisation): ``s_min <= s_rel <= s_max`` is kept exactly: the contact
+force is the input ``"<stop>.f"``, supplied by :func:`bondgraph.simulate.simulate` itself (the user never gives it). Between
 impacts it is 0; an impact (the guard ``s_rel - s_max`` or ``s_rel - s_min`` crosses zero,
 located by the solver's event finder) applies the impulse that sets ``v_rel -> -e * v_rel``
 (Newton's restitution law, ``e`` in [0, 1]); a rebound slower than ``v_rest`` (or ``e = 0``)
