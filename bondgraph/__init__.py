@@ -30,9 +30,10 @@ from ._version import __version__  # noqa: E402
 
 from .numeric import BoundModel, numeric_functions  # noqa: E402
 from .signals import Constant, Sampled, Signal, TimeFunction  # noqa: E402
-from .events import Event, EventRecord  # noqa: E402
+from .events import Event, EventRecord, StickSlip  # noqa: E402
 from .simulate import SimulationResult, Status, simulate  # noqa: E402
 from .stepper import Method, Stepper  # noqa: E402
 
 __all__ += ["BoundModel", "numeric_functions", "Constant", "Sampled", "Signal", "TimeFunction",
-            "SimulationResult", "Status", "simulate", "Method", "Stepper", "Event", "EventRecord"]
+            "SimulationResult", "Status", "simulate", "Method", "Stepper", "Event", "EventRecord",
+            "StickSlip"]

@@ -44,7 +44,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .numeric import BoundModel
     from .odesystem import ODESystem
 
-__all__ = ["Event", "EventRecord"]
+__all__ = ["Event", "EventRecord", "StickSlip"]
 
 
 @dataclass(frozen=True)
@@ -110,6 +110,55 @@ class EventRecord:
     x_after: np.ndarray = field(repr=False)
 
 
+@dataclass(frozen=True)
+class StickSlip:
+    """A friction force that ``simulate`` switches exactly between sticking and sliding.
+
+    The model is compiled with the friction as an input (a friction component with
+    ``realisation=FrictionRealisation.INPUT``); ``simulate(..., frictions=[StickSlip(...)])``
+    then sets that input itself. Sliding, the force is :meth:`FrictionLaw.sliding` in the
+    direction of motion; when the velocity crosses zero (a located event) the site sticks if
+    the force holding it (``dv/dt = 0``, solved jointly with every other held site and resting
+    hard stop) stays within the breakaway force of its direction, otherwise it slides on the
+    other way; a stuck site breaks away when the holding force reaches the breakaway force
+    (another event). No regularisation, no creep.
+
+    Parameters
+    ----------
+    input : str
+        The friction-force input (``"fr.f"``) [N or N*m]; positive opposes positive velocity.
+    velocity : str or sympy expression
+        The sliding velocity [m/s or rad/s]: a state, output or variable name, or an
+        expression linear in the states.
+    law : FrictionLaw
+        Breakaway and sliding forces.
+
+    Examples
+    --------
+    >>> from bondgraph.friction import FrictionLaw
+    >>> StickSlip("fr.f", "mass.v", FrictionLaw.symmetric(2.0, 3.0)).name
+    'fr'
+    """
+
+    input: str
+    velocity: Any
+    law: Any
+
+    def __post_init__(self) -> None:
+        from .friction import FrictionLaw
+        if not isinstance(self.input, str) or not self.input:
+            raise ModelError(f"StickSlip: input must be the name of the friction input, got "
+                             f"{self.input!r}")
+        if not isinstance(self.law, FrictionLaw):
+            raise ModelError(f"StickSlip {self.input!r}: law must be a FrictionLaw, got "
+                             f"{self.law!r}")
+
+    @property
+    def name(self) -> str:
+        """The friction's name in event labels (the input without a trailing ``.f``)."""
+        return self.input[:-2] if self.input.endswith(".f") else self.input
+
+
 def _lambdify(system: "ODESystem", expr: Any) -> Callable[..., float]:
     args = (list(system.state_symbols), list(system.input_symbols),
             list(system.parameter_symbols))
@@ -141,6 +190,7 @@ def guard_function(system: "ODESystem", event: Event, p: list[float]
 
 
 FREE, AT_UPPER, AT_LOWER = 0, 1, -1
+STUCK = 2  # a friction site's mode; a sliding one's is its direction +1 / -1
 
 
 class StopEngine:
@@ -150,7 +200,8 @@ class StopEngine:
     hybrid system (one per stop), updated only at located events.
     """
 
-    def __init__(self, system: "ODESystem", model: "BoundModel") -> None:
+    def __init__(self, system: "ODESystem", model: "BoundModel",
+                 frictions: Sequence[StickSlip] = ()) -> None:
         self.system, self.model = system, model
         self.specs = tuple(system.hard_stops)
         self.k = [system.input_names.index(s.force_input) for s in self.specs]
@@ -164,12 +215,38 @@ class StopEngine:
             grad = [sympy.diff(v, x) for x in system.state_symbols]
             self.vel.append(_lambdify(system, v))
             self.grad.append(_lambdify(system, grad))
-        self.modes = [FREE] * len(self.specs)
+        self.ns = len(self.specs)
+        self.frictions = tuple(frictions)
+        for fr in self.frictions:
+            if fr.input not in system.input_names:
+                from .errors import InputError
+                raise InputError(f"StickSlip: {fr.input!r} is not an input of {system.name!r} "
+                                 f"(inputs: {', '.join(system.input_names)}); compile the "
+                                 "friction with realisation=FrictionRealisation.INPUT")
+            v = system.variable(fr.velocity) if isinstance(fr.velocity, str) else as_expr(
+                fr.velocity)
+            grad = [sympy.diff(v, x) for x in system.state_symbols]
+            if any(sympy.diff(g, x) != 0 for g in grad for x in system.state_symbols):
+                raise ModelError(f"StickSlip {fr.input!r}: the velocity must be linear in the "
+                                 "states (a velocity state or a sum of them)")
+            self.k.append(system.input_names.index(fr.input))
+            self.vel.append(_lambdify(system, v))
+            self.grad.append(_lambdify(system, grad))
+        if len(set(self.k)) != len(self.k):
+            raise ModelError("a friction input is listed twice in frictions=")
+        self.modes = [FREE] * self.ns + [STUCK] * len(self.frictions)
         self.count = 0
 
     @property
     def resting(self) -> list[int]:
-        return [i for i, m in enumerate(self.modes) if m != FREE]
+        """Held sites: resting stops and sticking frictions."""
+        return [i for i, m in enumerate(self.modes)
+                if (m != FREE if i < self.ns else m == STUCK)]
+
+    @property
+    def own_inputs(self) -> list[str]:
+        """The inputs this engine sets (contact and friction forces)."""
+        return [self.system.input_names[k] for k in self.k]
 
     def _g(self, i: int, x: list[float], u: list[float]) -> np.ndarray:
         return np.asarray(self.grad[i](x, u, self.p), dtype=float)
@@ -180,8 +257,8 @@ class StopEngine:
     def hold(self, x: Any, u: np.ndarray, rest: Sequence[int]) -> np.ndarray:
         """Contact forces of the stops ``rest`` that keep their ``v_rel`` constant."""
         u = np.array(u, dtype=float)
-        for i in self.k:
-            u[i] = 0.0
+        for i in rest:
+            u[self.k[i]] = 0.0
         if not rest:
             return u
         xl = list(map(float, x))
@@ -196,16 +273,27 @@ class StopEngine:
         try:
             F = np.linalg.solve(A, -a0)
         except np.linalg.LinAlgError:
-            names = ", ".join(self.specs[i].name for i in rest)
-            raise SimulationError(f"system {self.system.name!r}: the contact forces of the "
-                                  f"resting hard stop(s) {names} are not determined (the stop "
-                                  "acts on no inertia, or two stops hold the same body)") from None
+            names = ", ".join(self._name(i) for i in rest)
+            raise SimulationError(f"system {self.system.name!r}: the holding forces of "
+                                  f"{names} are not determined (a stop or friction acting on no "
+                                  "inertia, or two holding the same body)") from None
         for j, sj in enumerate(rest):
             u[self.k[sj]] = F[j]
         return u
 
+    def _name(self, i: int) -> str:
+        return self.specs[i].name if i < self.ns else self.frictions[i - self.ns].name
+
     def inputs(self, x: Any, u: np.ndarray) -> np.ndarray:
-        """``u`` with every stop's contact force filled in for the current modes."""
+        """``u`` with every contact and friction force filled in for the current modes."""
+        u = np.array(u, dtype=float)
+        for k in self.k:
+            u[k] = 0.0
+        for j, fr in enumerate(self.frictions):
+            i = self.ns + j
+            if self.modes[i] != STUCK:
+                u[self.k[i]] = float(fr.law.sliding(self.velocity(i, x, u),
+                                                    direction=self.modes[i]))
         return self.hold(x, u, self.resting)
 
     def normal(self, i: int, x: Any, u: np.ndarray) -> float:
@@ -223,6 +311,17 @@ class StopEngine:
     def events(self, u_at: Callable[[float], np.ndarray]) -> list[Any]:
         """The terminal guards of the current modes (``(fn, stop, kind)``)."""
         out: list[Any] = []
+        for j, fr in enumerate(self.frictions):
+            i = self.ns + j
+            if self.modes[i] == STUCK:
+                def grip(t: float, x: np.ndarray, i: int = i, law: Any = fr.law) -> float:
+                    F = float(self.inputs(x, u_at(t))[self.k[i]])
+                    return law.breakaway(1 if F >= 0 else -1) - abs(F)  # type: ignore[no-any-return]
+                out.append((_guard(grip, -1), i, "break"))
+            else:
+                def speed(t: float, x: np.ndarray, i: int = i) -> float:
+                    return self.velocity(i, x, u_at(t))
+                out.append((_guard(speed, -self.modes[i]), i, "zero"))
         for i, (s, ix, mode) in enumerate(zip(self.specs, self.ix, self.modes)):
             if mode == FREE:
                 for lim, sense, kind in ((s.upper, 1, AT_UPPER), (s.lower, -1, AT_LOWER)):
@@ -234,8 +333,27 @@ class StopEngine:
                 out.append((_guard(lift, -1), i, FREE))
         return out
 
+    def _stick_or_slip(self, i: int, x: np.ndarray, u: np.ndarray) -> str:
+        fr = self.frictions[i - self.ns]
+        before = self.modes[i]
+        self.modes[i] = STUCK
+        F = float(self.inputs(x, u)[self.k[i]])
+        d = 1 if F >= 0 else -1
+        if abs(F) <= fr.law.breakaway(d):
+            return f"{fr.name}.stick"
+        self.modes[i] = d
+        return f"{fr.name}.{'reverse' if before in (1, -1) and before != d else 'slip'}"
+
     def start(self, x: np.ndarray, u: np.ndarray) -> None:
-        """Rest a body that starts on a stop, at rest, pushed into it."""
+        """Rest a body that starts on a stop, at rest, pushed into it; a friction site at rest
+        sticks or breaks away, a moving one slides."""
+        for j in range(len(self.frictions)):
+            i = self.ns + j
+            v = self.velocity(i, x, u)
+            if v == 0.0:
+                self._stick_or_slip(i, x, u)
+            else:
+                self.modes[i] = 1 if v > 0 else -1
         for i, (s, ix) in enumerate(zip(self.specs, self.ix)):
             for lim, mode in ((s.upper, AT_UPPER), (s.lower, AT_LOWER)):
                 if x[ix] == lim and abs(self.velocity(i, x, u)) < s.v_rest:
@@ -248,12 +366,18 @@ class StopEngine:
             self.modes[i] = FREE
         return ok
 
-    def act(self, i: int, kind: int, t: float, x: np.ndarray, u: np.ndarray
+    def act(self, i: int, kind: Any, t: float, x: np.ndarray, u: np.ndarray
             ) -> tuple[np.ndarray, str]:
         """Apply the located event (``kind``: the mode it leads to) to state ``x``."""
         self.count += 1
-        s = self.specs[i]
         x = np.array(x, dtype=float)
+        if i >= self.ns:  # a friction site
+            if kind == "zero":
+                return x, self._stick_or_slip(i, x, u)
+            F = float(self.inputs(x, u)[self.k[i]])
+            self.modes[i] = 1 if F >= 0 else -1
+            return x, f"{self.frictions[i - self.ns].name}.slip"
+        s = self.specs[i]
         if kind == FREE:  # lift-off: the force would pull
             self.modes[i] = FREE
             return x, f"{s.name}.release"

@@ -11,13 +11,13 @@ import numpy as np
 
 from .errors import AlgebraicSolveError, BondGraphError, InputError, ModelError, SimulationError
 from .numeric import BoundModel
-from .events import Event, EventRecord
+from .events import Event, EventRecord, StickSlip
 from .signals import Constant, Signal, as_signal
 
 if TYPE_CHECKING:  # pragma: no cover
     from .odesystem import ODESystem
 
-__all__ = ["simulate", "SimulationResult", "Status", "Event", "EventRecord"]
+__all__ = ["simulate", "SimulationResult", "Status", "Event", "EventRecord", "StickSlip"]
 
 _SEGMENT_LIMIT = 5000  # above this many input jumps, bound the step instead of restarting
 
@@ -129,7 +129,8 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
              params: Mapping[Any, float] | None = None, t_eval: Any = None,
              method: str = "LSODA", rtol: float = 1e-8, atol: float = 1e-10,
              max_step: float = np.inf, throw: bool = False,
-             events: Sequence[Event] | None = None) -> SimulationResult:
+             events: Sequence[Event] | None = None,
+             frictions: Sequence[StickSlip] | None = None) -> SimulationResult:
     """Simulate ``system`` over ``t_span`` with scipy's ``solve_ivp``.
 
     Parameters
@@ -164,10 +165,16 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
     events : sequence of Event, optional
         Guards whose zero crossings are located (to the solver's precision, by root finding on
         its dense output) and listed in ``result.events``; a terminal one ends the run at its
-        crossing (``message`` names it). See :mod:`bondgraph.events`. The hard stops of a
+        crossing (``message`` names it). See :mod:`bondgraph.events`. While guards are
+        watched the step is at most 1/500 of the span (a smaller ``max_step`` is kept), so a
+        guard that crosses zero and back within a shorter time can be missed. The hard stops of a
         component model (:mod:`bondgraph.components.stops`) are always enforced: their
         impacts, rests and releases are listed too, and their contact forces (the inputs
         ``"<stop>.f"``) are set here, not by the caller.
+    frictions : sequence of StickSlip, optional
+        Friction inputs switched exactly between sticking and sliding, every transition a
+        located event (``"<friction>.stick"``, ``".slip"``, ``".reverse"`` in ``result.events``);
+        their inputs are set here. See :class:`bondgraph.events.StickSlip`.
 
     Returns
     -------
@@ -196,8 +203,9 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
     from .events import StopEngine, guard_function
     t0, t1 = _span(t_span)
     model = BoundModel(system, params)
-    stops = StopEngine(system, model) if system.hard_stops else None
-    sigs = _signals(system, inputs, () if stops is None else [s.force_input for s in stops.specs])
+    stops = (StopEngine(system, model, _frictions(frictions)) if system.hard_stops or frictions
+             else None)
+    sigs = _signals(system, inputs, () if stops is None else stops.own_inputs)
     xs = system.state_vector(x0)
     te = np.linspace(t0, t1, 501) if t_eval is None else _t_eval(t_eval, t0, t1)
     if method in _EXPLICIT and 0 < system.n_states <= 200:
@@ -225,7 +233,8 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
 
         def u_full(t: float, x: np.ndarray) -> np.ndarray:
             u = u_at(t)
-            return stops.inputs(x, u) if stops is not None and stops.resting else u
+            return (stops.inputs(x, u) if stops is not None and (stops.resting or stops.frictions)
+                    else u)
 
         def fun(t: float, x: np.ndarray) -> np.ndarray:
             reached[0], reached[1] = t, x
@@ -268,10 +277,11 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
             kw: dict[str, Any] = dict(method=method, rtol=rtol, atol=atol, max_step=max_step,
                                       t_eval=np.concatenate([pts, [b]])
                                       if pts.size == 0 or pts[-1] < b else pts)
-            if use_jac and not (stops is not None and stops.resting):
+            if use_jac and not (stops is not None and (stops.resting or stops.frictions)):
                 kw["jac"] = jac
-            if ev_fns:
+            if ev_fns:  # a guard may turn back within one long step: watch at a fine pace
                 kw["events"] = ev_fns
+                kw["max_step"] = min(max_step, (t1 - t0) / _EVENT_PACE)
             try:
                 sol = solve_ivp(fun, (ta, b), xs, **kw)
             except _Diverged as d:
@@ -326,8 +336,8 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
             if stops.count >= _MAX_STOP_EVENTS:
                 raise SimulationError(
                     f"system {system.name!r}: more than {_MAX_STOP_EVENTS} hard-stop events "
-                    f"by t={t_hit:.9g} (stop {stops.specs[i].name!r} chatters); raise its "
-                    "v_rest so that slow rebounds come to rest")
+                    f"by t={t_hit:.9g} ({stops._name(i)!r} chatters); raise a stop's v_rest "
+                    "so that slow rebounds come to rest")
             x_new, label = stops.act(i, kind, t_hit, x_hit, u_at(t_hit))
             records.append(EventRecord(label, float(t_hit), x_hit.copy(), x_new.copy()))
             xs, ta = x_new, t_hit
@@ -336,6 +346,7 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
 
 
 _MAX_STOP_EVENTS = 10000
+_EVENT_PACE = 500  # while guards are watched the step is at most 1/500 of the span
 
 
 def _events(events: Sequence[Event] | None) -> tuple[Event, ...]:
@@ -348,6 +359,14 @@ def _events(events: Sequence[Event] | None) -> tuple[Event, ...]:
     if dup:
         raise ModelError(f"two events are named {dup[0]!r}; give each a distinct name")
     return evs
+
+
+def _frictions(frictions: Sequence[StickSlip] | None) -> tuple[StickSlip, ...]:
+    out = tuple(frictions or ())
+    for f in out:
+        if not isinstance(f, StickSlip):
+            raise ModelError(f"frictions= takes bondgraph.events.StickSlip objects, got {f!r}")
+    return out
 
 
 def _first_terminal(sol: Any, terminal: Sequence[bool]) -> tuple[int, float, np.ndarray] | None:

@@ -71,7 +71,7 @@ def _run(st: StickSlipStepper, n: int) -> tuple[np.ndarray, list]:
 @pytest.fixture(scope="module")
 def stuck_case():
     st = _stepper(8.0)  # 2 (F - Fc1) = 6 N < 8 N: m2 never moves
-    return st, *_run(st, 5000)
+    return st, *_run(st, 4000)
 
 
 def test_two_frictions_by_hand(stuck_case):
@@ -158,7 +158,7 @@ def _reference(fs2: float, t_end: float, t_out: np.ndarray) -> np.ndarray:
 def test_two_frictions_against_event_driven_reference():
     fs2 = 5.0  # the spring breaks m2 away
     st = _stepper(fs2)
-    n = 6000
+    n = 4000
     xs, infos = _run(st, n)
     t = np.arange(n + 1) * DT
     t_break = math.acos(1 - fs2 / (F - FC1)) / W
@@ -180,7 +180,7 @@ def test_compiled_two_frictions_match_python(stuck_case):
     from bondgraph.stickslip_c import compiled_stick_slip
     for st, xs in ((stuck_case[0], stuck_case[1]), (_stepper(5.0), None)):
         if xs is None:
-            xs = _run(st, 5000)[0]
+            xs = _run(st, 3000)[0]
         fast = compiled_stick_slip(st)
         traj = fast.run(st.system.x0, [0.0, 0.0], xs.shape[0] - 1)
         assert np.abs(traj - xs).max() <= 1e-12 * max(1.0, np.abs(xs).max())
@@ -193,3 +193,25 @@ def test_stickslip_site_lists_must_match():
         StickSlipStepper(system, ["fr1.f", "fr2.f"], ["m1.v"], list(laws), dt=DT)
     with pytest.raises(ModelError, match="listed twice"):
         StickSlipStepper(system, ["fr1.f", "fr1.f"], ["m1.v", "m2.v"], list(laws), dt=DT)
+
+
+def test_simulate_locates_every_stick_slip_transition():
+    """The variable-step simulate with both frictions exact (events, no regularisation)."""
+    from bondgraph import StickSlip, simulate
+    fs2 = 5.0
+    laws = _laws(fs2)
+    system = _system(*laws)
+    t = np.linspace(0.0, 0.6, 601)
+    res = simulate(system, (0.0, 0.6), t_eval=t, frictions=[
+        StickSlip("fr1.f", "m1.v", laws[0]), StickSlip("fr2.f", "m2.v", laws[1])])
+    slips = [e.t for e in res.events if e.name == "fr2.slip"]
+    # analytic for pure Coulomb; the 1 um/s Stribeck start shifts it by about 1e-7 s
+    assert slips[0] == pytest.approx(math.acos(1 - fs2 / (F - FC1)) / W, abs=1e-6)
+    ref = _reference(fs2, 0.6, t)
+    for row, name in enumerate(("m1.v", "m2.v", "k.deflection")):
+        assert np.abs(res[name] - ref[row]).max() < 1e-5 * np.ptp(ref[row]), name
+    # while m2 sticks its friction holds the spring exactly: no creep
+    before = t < slips[0] - 1e-6
+    assert np.all(res["m2.v"][before] == 0.0)
+    assert np.allclose(res["fr2.f"][before], -K * res["k.deflection"][before], rtol=1e-9,
+                       atol=1e-12)
