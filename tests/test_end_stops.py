@@ -235,3 +235,23 @@ def test_events_direction_terminal_and_errors(gap_system):
         Event("x", "gap.s_rel", direction=2)
     with pytest.raises(ModelError, match="two events are named 'x'"):
         simulate(gap_system, (0.0, 0.01), events=[Event("x", "gap.s_rel")] * 2)
+
+
+def test_gap_through_the_c_backend(gap_system):
+    """The gap's piecewise laws (and their Jacobian) survive code generation."""
+    pytest.importorskip("cffi")
+    from bondgraph.codegen.backends import Backend, make_backend
+    from bondgraph.codegen.cffi_build import compiler_available
+    from bondgraph.numeric import BoundModel
+    if not compiler_available():
+        pytest.skip("no C compiler")
+    system = _gap_model(c=1e4, d=20.0)
+    c_backend, py = make_backend(system, Backend.C), BoundModel(system)
+    for x in ([-1.0, -0.001], [0.5, -0.002], [1.0, 0.01], [2.0, -0.0001]):
+        xa = np.array(x)
+        assert np.allclose(c_backend.rhs(xa, np.zeros(0)), py.rhs(xa, np.zeros(0)), rtol=1e-14)
+        assert np.allclose(c_backend.jacobian(xa, np.zeros(0)), py.jacobian(xa, np.zeros(0)),
+                           rtol=1e-14)
+    # by hand at 2 mm overlap, separating at 0.5 m/s: f = -20 N (spring) + 10 N (damper, within
+    # the 20 N bound) = -10 N, so the mass gets +10 N: a = 5 m/s^2
+    assert c_backend.rhs(np.array([0.5, -0.002]), np.zeros(0))[0] == pytest.approx(5.0)

@@ -53,6 +53,9 @@ def hoist(exprs: Sequence[sympy.Expr], params: Iterable[sympy.Symbol], *, prefix
     def rec(e: sympy.Expr) -> sympy.Expr:
         if e.is_Atom:
             return e
+        if isinstance(e, sympy.Piecewise):  # keep its (expr, cond) pairs: name only the parts
+            return sympy.Piecewise(*[(rec(c.expr), c.cond if const(c.cond) else rec(c.cond))
+                                     for c in e.args])
         if const(e):
             return name(e) if e.free_symbols else e
         if isinstance(e, (sympy.Add, sympy.Mul)):
