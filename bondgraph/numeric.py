@@ -219,8 +219,16 @@ class BoundModel:
 
     Examples
     --------
-    >>> model = BoundModel(system)            # doctest: +SKIP
-    >>> dx = model.rhs(x, u)                   # doctest: +SKIP
+    >>> from bondgraph import Input
+    >>> from bondgraph.components import Model, Resistor, Capacitor, VoltageSource, Ground
+    >>> m = Model("rc")
+    >>> src, r = m.add(VoltageSource("src", v=Input("V"))), m.add(Resistor("R", R=1e3))
+    >>> c, gnd = m.add(Capacitor("C", C=1e-6)), m.add(Ground("gnd"))
+    >>> m.connect(src.p, r.p); m.connect(r.n, c.p); m.connect(c.n, src.n, gnd.p)
+    >>> system = m.compile()
+    >>> model = BoundModel(system)
+    >>> model.rhs([0.0], [5.0])               # dv/dt = V / (R C) = 5 / 1e-3 [V/s]
+    array([5000.])
     """
 
     system: "ODESystem"

@@ -15,8 +15,30 @@ The model is compiled with the friction force as an *input* (a friction componen
 
 Examples
 --------
->>> st = StickSlipStepper(system, "fr.f", velocity="mass.v", law=law, dt=1e-3)  # doctest: +SKIP
->>> x = st.step(x, u)                                                           # doctest: +SKIP
+A 1 kg block on a fixed frame, pushed by ``F``, Coulomb 2 N and breakaway 3 N:
+
+>>> from bondgraph import Input
+>>> from bondgraph.components import Model, translational as tr
+>>> from bondgraph.components.friction import FrictionRealisation, TranslationalFriction
+>>> law = FrictionLaw.symmetric(2.0, static=3.0)
+>>> m = Model("blk")
+>>> mass, frame = m.add(tr.Mass("mass", m=1.0)), m.add(tr.Fixed("frame"))
+>>> push = m.add(tr.ForceSource("push", f=Input("F")))
+>>> fr = m.add(TranslationalFriction("fr", law=law, realisation=FrictionRealisation.INPUT))
+>>> m.connect(mass.flange, push.flange, fr.flange_b); m.connect(fr.flange_a, frame.flange)
+>>> system = m.compile()
+>>> st = StickSlipStepper(system, "fr.f", velocity="mass.v", law=law, dt=1e-3)
+>>> system.input_names
+('F', 'fr.f')
+>>> x = [0.0]
+>>> for _ in range(1000):        # 1 s at F = 2.5 N < 3 N: the block stays stuck, no creep
+...     x = st.step_list(x, [2.5, 0.0])
+>>> abs(x[0]) < 1e-12
+True
+>>> for _ in range(1000):        # 1 s at 5 N: v = (5 - 2) N / 1 kg * 1 s, less the Stribeck hump
+...     x = st.step_list(x, [5.0, 0.0])
+>>> round(x[0], 3)
+3.0
 """
 
 from __future__ import annotations

@@ -409,9 +409,23 @@ def fit_trajectories(system: "ODESystem", experiments: Sequence[Experiment],
 
     Examples
     --------
-    >>> exp = Experiment(t, inputs={"V": 24.0}, measured={"encoder.s": x_measured})  # doctest: +SKIP
-    >>> res = fit_trajectories(system, [exp], ["motor.R.R", "bearing.d"])            # doctest: +SKIP
-    >>> print(res.table())                                                            # doctest: +SKIP
+    The resistance of an RC circuit from its charging curve ``5 V (1 - exp(-t / RC))`` with
+    ``RC = 2.2 ms`` and ``C = 1 uF`` (so ``R = 2.2 kOhm``), starting from 1 kOhm:
+
+    >>> import numpy as np
+    >>> from bondgraph import Input
+    >>> from bondgraph.components import Model, Resistor, Capacitor, VoltageSource, Ground
+    >>> m = Model("rc")
+    >>> src, r = m.add(VoltageSource("src", v=Input("V"))), m.add(Resistor("R", R=1e3))
+    >>> c, gnd = m.add(Capacitor("C", C=1e-6)), m.add(Ground("gnd"))
+    >>> m.connect(src.p, r.p); m.connect(r.n, c.p); m.connect(c.n, src.n, gnd.p)
+    >>> system = m.compile()
+    >>> t = np.linspace(0.0, 5e-3, 51)
+    >>> v_measured = 5.0 * (1.0 - np.exp(-t / 2.2e-3))
+    >>> exp = Experiment(t, inputs={"V": 5.0}, measured={"C.v": v_measured})
+    >>> res = fit_trajectories(system, [exp], ["R.R"])
+    >>> round(res["R.R"].value, 3), res["R.R"].unit
+    (2200.0, 'Ohm')
     """
     from bondgraph import simulate
 

@@ -214,8 +214,21 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
 
     Examples
     --------
-    >>> rep = reproduce("out/reproduce")          # doctest: +SKIP
-    >>> print(rep.markdown())                     # doctest: +SKIP
+    The whole run takes about 30 s of CPU (``stage-twin reproduce --out out/reproduce`` or
+    ``make reproduce``); its arguments are checked before any work starts:
+
+    >>> reproduce("out", sweep_duration=float("nan"))
+    Traceback (most recent call last):
+    ...
+    stages.reproduce.ReproductionError: reproduce: sweep_duration must be a finite number in (0, 600] [s] (the paper's sweep is 25 s), got nan
+
+    and the report is one row per compared number:
+
+    >>> row = ReproductionRow("3", "overshoot", "16.25 %", "14.72 %", "yes")
+    >>> print(ReproductionReport((row,)).markdown())
+    | figure | quantity | paper | twin | within 10 % | note |
+    | --- | --- | --- | --- | --- | --- |
+    | 3 | overshoot | 16.25 % | 14.72 % | yes |  |
     """
     import matplotlib
     matplotlib.use("Agg")

@@ -21,9 +21,18 @@ name, object or symbol, an array gives all values.
 
 Examples
 --------
->>> from bondgraph.codegen import Backend, make_backend       # doctest: +SKIP
->>> be = make_backend(system, Backend.C)                       # doctest: +SKIP
->>> res = be.simulate_fixed(system.x0, [24.0, 0.0], 1e-3, nsteps=500, substeps=10)  # doctest: +SKIP
+>>> from bondgraph import Input
+>>> from bondgraph.components import Model, Resistor, Capacitor, VoltageSource, Ground
+>>> m = Model("rc")
+>>> src, r = m.add(VoltageSource("src", v=Input("V"))), m.add(Resistor("R", R=1e3))
+>>> c, gnd = m.add(Capacitor("C", C=1e-6)), m.add(Ground("gnd"))
+>>> m.connect(src.p, r.p); m.connect(r.n, c.p); m.connect(c.n, src.n, gnd.p)
+>>> system = m.compile()
+>>> from bondgraph.codegen import Backend, make_backend
+>>> be = make_backend(system, Backend.NUMPY)
+>>> res = be.simulate_fixed(system.x0, [5.0], 1e-4, nsteps=10, substeps=10)  # one RC time constant
+>>> round(float(res.x[-1, 0]), 6)                                 # 5 (1 - exp(-1)) [V]
+3.160603
 """
 
 from __future__ import annotations
@@ -433,8 +442,16 @@ def make_backend(system: "ODESystem", backend: Backend = Backend.C, *, fallback:
 
     Examples
     --------
-    >>> be = make_backend(system, Backend.C)         # doctest: +SKIP
-    >>> be.rhs(system.x0, [24.0, 0.0])               # doctest: +SKIP
+    >>> from bondgraph import Input
+    >>> from bondgraph.components import Model, Resistor, Capacitor, VoltageSource, Ground
+    >>> m = Model("rc")
+    >>> src, r = m.add(VoltageSource("src", v=Input("V"))), m.add(Resistor("R", R=1e3))
+    >>> c, gnd = m.add(Capacitor("C", C=1e-6)), m.add(Ground("gnd"))
+    >>> m.connect(src.p, r.p); m.connect(r.n, c.p); m.connect(c.n, src.n, gnd.p)
+    >>> system = m.compile()
+    >>> be = make_backend(system, Backend.C)   # numpy, with a CodegenWarning, if no compiler
+    >>> be.rhs(system.x0, [5.0])               # dv/dt = V / (R C) [V/s]
+    array([5000.])
     """
     if not isinstance(backend, Backend):
         raise CodegenError(f"backend must be a Backend (Backend.NUMPY or Backend.C), got "

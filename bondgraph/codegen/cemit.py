@@ -21,9 +21,17 @@ exporter all build on that.
 
 Examples
 --------
->>> from bondgraph.codegen import emit_c          # doctest: +SKIP
->>> cf = emit_c(system)                           # doctest: +SKIP
->>> print(cf.definitions("stage"))                # doctest: +SKIP
+>>> from bondgraph import Input
+>>> from bondgraph.components import Model, Resistor, Capacitor, VoltageSource, Ground
+>>> m = Model("rc")
+>>> src, r = m.add(VoltageSource("src", v=Input("V"))), m.add(Resistor("R", R=1e3))
+>>> c, gnd = m.add(Capacitor("C", C=1e-6)), m.add(Ground("gnd"))
+>>> m.connect(src.p, r.p); m.connect(r.n, c.p); m.connect(c.n, src.n, gnd.p)
+>>> system = m.compile()
+>>> from bondgraph.codegen import emit_c
+>>> cf = emit_c(system)
+>>> print(cf.definitions("rc").splitlines()[0])
+void rc_rhs(const double *x, const double *u, const double *p, double *dx)
 """
 
 from __future__ import annotations
@@ -250,9 +258,18 @@ def emit_c(system: "ODESystem", *, cse: bool = True, sparse: bool | None = None)
 
     Examples
     --------
-    >>> cf = emit_c(system)                  # doctest: +SKIP
-    >>> cf.rhs_body.splitlines()[0]          # doctest: +SKIP
-    'const double cse_0 = ...;'
+    >>> from bondgraph import Input
+    >>> from bondgraph.components import Model, Resistor, Capacitor, VoltageSource, Ground
+    >>> m = Model("rc")
+    >>> src, r = m.add(VoltageSource("src", v=Input("V"))), m.add(Resistor("R", R=1e3))
+    >>> c, gnd = m.add(Capacitor("C", C=1e-6)), m.add(Ground("gnd"))
+    >>> m.connect(src.p, r.p); m.connect(r.n, c.p); m.connect(c.n, src.n, gnd.p)
+    >>> system = m.compile()
+    >>> cf = emit_c(system)
+    >>> system.parameter_names               # p[0], p[1]
+    ('R.R', 'C.C')
+    >>> print(cf.rhs_body)                   # dv/dt = (V - v) / (R C)
+    dx[0] = (-x[0] + u[0])/(p[1]*p[0]);
     """
     system.require_explicit("the C code generator (C backend, compiled ticker, standalone C, "
                             "FMU)")

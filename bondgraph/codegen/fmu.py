@@ -394,8 +394,19 @@ def export_fmu(system: "ODESystem", path: str | os.PathLike[str], *,
 
     Examples
     --------
-    >>> fmu = export_fmu(rc, "out/rc.fmu", tunable=["R1.R"])    # doctest: +SKIP
-    >>> import fmpy; fmpy.simulate_fmu(str(fmu.path), stop_time=5e-3)  # doctest: +SKIP
+    >>> from bondgraph import Input
+    >>> from bondgraph.components import Model, Resistor, Capacitor, VoltageSource, Ground
+    >>> m = Model("rc")
+    >>> src, r = m.add(VoltageSource("src", v=Input("V"))), m.add(Resistor("R", R=1e3))
+    >>> c, gnd = m.add(Capacitor("C", C=1e-6)), m.add(Ground("gnd"))
+    >>> m.connect(src.p, r.p); m.connect(r.n, c.p); m.connect(c.n, src.n, gnd.p)
+    >>> system = m.compile()
+    >>> import zipfile
+    >>> fmu = export_fmu(system, "rc.fmu", tunable=["R.R"], binary=False)   # sources only
+    >>> sorted(zipfile.ZipFile(fmu.path).namelist())
+    ['modelDescription.xml', 'sources/rc.c']
+    >>> [(v.name, v.causality, v.unit) for v in fmu.variables if v.name in ("C.v", "R.R")]
+    [('C.v', 'local', 'V'), ('R.R', 'parameter', 'Ohm')]
     """
     mid = model_identifier or c_identifier(system.name)
     if c_identifier(mid) != mid:

@@ -16,8 +16,20 @@ header comment. The optional example ``main`` simulates with constant inputs and
 
 Examples
 --------
->>> files = export_c(system, "out/stage_c", inputs={"V": 24.0})     # doctest: +SKIP
->>> # gcc -std=c99 -Wall -Wextra -Werror out/stage_c/*.c -lm -o stage && ./stage > stage.csv
+>>> from bondgraph import Input
+>>> from bondgraph.components import Model, Resistor, Capacitor, VoltageSource, Ground
+>>> m = Model("rc")
+>>> src, r = m.add(VoltageSource("src", v=Input("V"))), m.add(Resistor("R", R=1e3))
+>>> c, gnd = m.add(Capacitor("C", C=1e-6)), m.add(Ground("gnd"))
+>>> m.connect(src.p, r.p); m.connect(r.n, c.p); m.connect(c.n, src.n, gnd.p)
+>>> system = m.compile()
+>>> files = export_c(system, "rc_c", inputs={"V": 5.0}, t_end=5e-3, dt=1e-4)
+>>> files.header.name, files.source.name, files.main.name
+('rc.h', 'rc.c', 'rc_main.c')
+>>> text = files.header.read_text()
+>>> "#define rc_N_STATES 1" in text and "double R_R; /* R.R [Ohm] resistance */" in text
+True
+>>> # gcc -std=c99 -Wall -Wextra -Werror rc_c/*.c -lm -o rc && ./rc > rc.csv
 """
 
 from __future__ import annotations
