@@ -133,3 +133,12 @@ def test_two_ports_name_themselves_in_their_errors(cls, arg) -> None:  # type: i
 def test_an_efficiency_law_that_fails_names_the_element_and_the_law() -> None:
     with pytest.raises(ModelError, match=r"element 'screw': the efficiency law raised TypeError"):
         TF("screw", ratio=2.0, efficiency_law=lambda P: math.tanh(P))
+
+
+@pytest.mark.parametrize("cls, attr", [(GY, "r"), (TF, "n")])
+def test_a_fixed_ratio_with_units_becomes_a_named_si_parameter(cls, attr) -> None:  # type: ignore[no-untyped-def]
+    from bondgraph import Q
+    el = cls("k", ratio=Q(50.0, "mN*m/A") if cls is GY else Q(2.0, "mm"))   # undeclared unit
+    (par,) = [p for p in el.parameters if p.name == f"k.{attr}"]
+    assert par.value == pytest.approx(0.05 if cls is GY else 2e-3, rel=1e-15)  # SI base
+    assert str(par.unit) in ("", "1")
