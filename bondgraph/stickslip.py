@@ -23,18 +23,30 @@ its breakaway force) breaks away in the direction of its held force and the rest
 
 Examples
 --------
+A 1 kg block on a fixed frame, pushed by ``F``, Coulomb 2 N and breakaway 3 N:
+
+>>> from bondgraph import Input
 >>> from bondgraph.components import Model, translational as tr
 >>> from bondgraph.components.friction import FrictionRealisation, TranslationalFriction
->>> law = FrictionLaw.symmetric(2.0, 3.0)
->>> m = Model("block")
->>> mass = m.add(tr.Mass("mass", m=1.0))
->>> push = m.add(tr.ForceSource("push", f=2.5))
+>>> law = FrictionLaw.symmetric(2.0, static=3.0)
+>>> m = Model("blk")
+>>> mass, frame = m.add(tr.Mass("mass", m=1.0)), m.add(tr.Fixed("frame"))
+>>> push = m.add(tr.ForceSource("push", f=Input("F")))
 >>> fr = m.add(TranslationalFriction("fr", law=law, realisation=FrictionRealisation.INPUT))
->>> m.connect(mass.flange, push.flange, fr.flange_b); m.connect(fr.flange_a, m.add(tr.Fixed("g")).flange)
->>> st = StickSlipStepper(m.compile(), "fr.f", velocity="mass.v", law=law, dt=1e-3)
->>> x, (stuck, force) = st.step_info([0.0], [0.0])
->>> stuck, round(force, 9)     # 2.5 N < 3 N breakaway: held
-(True, 2.5)
+>>> m.connect(mass.flange, push.flange, fr.flange_b); m.connect(fr.flange_a, frame.flange)
+>>> system = m.compile()
+>>> st = StickSlipStepper(system, "fr.f", velocity="mass.v", law=law, dt=1e-3)
+>>> system.input_names
+('F', 'fr.f')
+>>> x = [0.0]
+>>> for _ in range(1000):        # 1 s at F = 2.5 N < 3 N: the block stays stuck, no creep
+...     x = st.step_list(x, [2.5, 0.0])
+>>> abs(x[0]) < 1e-12
+True
+>>> for _ in range(1000):        # 1 s at 5 N: v = (5 - 2) N / 1 kg * 1 s, less the Stribeck hump
+...     x = st.step_list(x, [5.0, 0.0])
+>>> round(x[0], 3)
+3.0
 """
 
 from __future__ import annotations
