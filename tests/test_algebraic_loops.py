@@ -376,23 +376,11 @@ def test_unknown_algebraic_option() -> None:
         from_netlist(wheatstone_bridge()).compile(algebraic="fast")
 
 
-def test_backends_without_implicit_blocks_say_so(tmp_path: Any) -> None:
+def test_symbolic_linearization_of_an_implicit_block_says_so() -> None:
     from bondgraph.codegen import Backend, make_backend
-    from bondgraph.codegen.cemit import emit_c
     s = from_netlist(wheatstone_bridge(), "bridge").compile(algebraic="implicit")
-    with pytest.raises(ImplicitBlockError, match=r"C code generator.*loop0 through 'R1'"):
-        emit_c(s)
     with pytest.raises(ImplicitBlockError, match=r"linearize_symbolic.*loop0"):
         s.linearize_symbolic()
-    from bondgraph.codegen import export_c
-    from bondgraph.codegen.fmu import export_fmu
-    with pytest.raises(ImplicitBlockError, match=r"C code generator.*loop0 through 'R1'"):
-        make_backend(s, Backend.C)
-    with pytest.raises(ImplicitBlockError, match=r"C code generator.*loop0"):
-        export_c(s, tmp_path / "c")
-    with pytest.raises(ImplicitBlockError, match=r"C code generator.*loop0"):
-        export_fmu(s, tmp_path / "bridge.fmu")
-    assert not (tmp_path / "bridge.fmu").exists()
     np_be = make_backend(s, Backend.NUMPY)
     m = BoundModel(s)
     x, u = np.array([0.2]), np.array([1.0])

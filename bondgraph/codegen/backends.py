@@ -44,7 +44,7 @@ from .cemit import CodegenError, emit_c
 from .calls import CRhs, CTicker
 from .cffi_build import DEFAULT_FLAGS, CompilerUnavailableError
 from .cmodule import c_module
-from .csteps import METHOD_CODES, STATUS as _STATUS
+from .csteps import METHOD_CODES, status_error
 from .hoist import hoist
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -326,31 +326,58 @@ class CBackend(_Base):
         """Number of hoisted parameter subexpressions ``q[]`` (see :mod:`.hoist`)."""
         return int(self.module.lib.bg_nq())
 
-    def _call3(self, fn: Any, x: Any, u: Any, p: Any, nout: int) -> np.ndarray:
+    def _call3(self, kind: str, x: Any, u: Any, p: Any, nout: int) -> np.ndarray:
         x, u, p = self._xup(x, u, p)
         out = np.empty(max(nout, 1))
-        fn(self._ptr(x), self._ptr(u), self._ptr(p), self._ptr(out))
+        lib = self.module.lib
+        if not self.system.blocks:
+            getattr(lib, f"bg_{kind}")(self._ptr(x), self._ptr(u), self._ptr(p),
+                                       self._ptr(out))
+            return out[:nout]
+        q = self._q(p)  # implicit blocks: factors once per parameter set
+        st = getattr(lib, f"bg_{kind}_q")(self._ptr(_nz(x)), self._ptr(_nz(u)), self._ptr(p),
+                                          self._ptr(q), self._ptr(out))
+        if st:
+            raise status_error(self.system, st, f" at x = {x.tolist()}, u = {u.tolist()}")
         return out[:nout]
+
+    def _q(self, p: np.ndarray) -> np.ndarray:
+        """``q[]`` of ``bg_pre`` at ``p`` (cached for the last parameter set); raises
+        :class:`~bondgraph.errors.AlgebraicSolveError` for a singular block matrix."""
+        key = p.tobytes()
+        got = self.__dict__.get("_q_cache")
+        if got is None or got[0] != key:
+            q = np.zeros(self.n_derived)
+            self.module.lib.bg_pre(self._ptr(_nz(p)), self._ptr(q))
+            got = (key, q)
+            object.__setattr__(self, "_q_cache", got)  # a cache of derived numbers, not state
+        st = self.module.lib.bg_qstatus(self._ptr(got[1]))
+        if st:
+            raise status_error(self.system, st, " with these parameter values")
+        return got[1]
 
     def rhs(self, x: Any, u: Any, p: Any = None) -> np.ndarray:
         """``dx/dt`` [units of x / s]."""
-        return self._call3(self.module.lib.bg_rhs, x, u, p, self.system.n_states)
+        return self._call3("rhs", x, u, p, self.system.n_states)
 
     def outputs(self, x: Any, u: Any, p: Any = None) -> np.ndarray:
         """Outputs ``y``."""
-        return self._call3(self.module.lib.bg_outputs, x, u, p, len(self.system.outputs))
+        return self._call3("outputs", x, u, p, len(self.system.outputs))
 
     def jacobian_values(self, x: Any, u: Any, p: Any = None) -> np.ndarray:
         """Sparse Jacobian entries at :attr:`jac_index`."""
-        return self._call3(self.module.lib.bg_jac, x, u, p, len(self.jac_index))
+        return self._call3("jac", x, u, p, len(self.jac_index))
 
     def rhs_batch(self, X: Any, U: Any, P: Any = None) -> np.ndarray:
         """``dx/dt`` of N samples: ``X`` is ``(N, n_states)``; returns ``(N, n_states)``."""
         Xa, Ua, Pa, N = self._batch(X, U, P)
         out = np.empty_like(Xa)
-        self.module.lib.bg_rhs_batch(N, self._ptr(Xa), self._ptr(_nz(Ua)),
-                                     Ua.shape[1] if Ua.shape[0] > 1 else 0, self._ptr(_nz(Pa)),
-                                     Pa.shape[1] if Pa.shape[0] > 1 else 0, self._ptr(out))
+        st = self.module.lib.bg_rhs_batch(N, self._ptr(Xa), self._ptr(_nz(Ua)),
+                                          Ua.shape[1] if Ua.shape[0] > 1 else 0,
+                                          self._ptr(_nz(Pa)),
+                                          Pa.shape[1] if Pa.shape[0] > 1 else 0, self._ptr(out))
+        if st:
+            raise status_error(self.system, st, " in the batch")
         return out
 
     def simulate_fixed(self, x0: Any, U: Any, dt: float, *, nsteps: int | None = None,
@@ -361,12 +388,13 @@ class CBackend(_Base):
         s = self.system
         X = np.empty((nsteps + 1, max(s.n_states, 1)))
         Y = np.empty((nsteps + 1, max(len(s.outputs), 1)))
+        at = self.module.ffi.new("long *")
         st = self.module.lib.bg_simulate(
             METHOD_CODES[method], self._ptr(_nz(x)), self._ptr(_nz(Ua)),
             Ua.shape[1] if Ua.shape[0] > 1 else 0, self._ptr(_nz(self._p(p))), float(dt),
-            int(substeps), nsteps, self._ptr(X), self._ptr(Y), 1 if s.outputs else 0)
+            int(substeps), nsteps, self._ptr(X), self._ptr(Y), 1 if s.outputs else 0, at)
         if st:
-            raise SimulationError(f"system {s.name!r}: {_STATUS.get(st, 'out of memory')}")
+            raise status_error(s, st, f" in the step from t = {max(at[0], 0) * dt:.6g} s")
         return FixedStepResult(np.arange(nsteps + 1) * dt, X[:, :s.n_states],
                                Y[:, :len(s.outputs)])
 
@@ -381,7 +409,7 @@ class CBackend(_Base):
             Ua.shape[1] if Ua.shape[0] > 1 else 0, self._ptr(_nz(Pa)),
             Pa.shape[1] if Pa.shape[0] > 1 else 0, float(dt), int(substeps), int(nsteps))
         if st:
-            raise SimulationError(f"system {self.system.name!r}: {_STATUS.get(st, 'out of memory')}")
+            raise status_error(self.system, st, " in the batch")
         return Xa
 
     def ticker(self, dt: float, *, substeps: int = 1, method: Method = Method.RK4,

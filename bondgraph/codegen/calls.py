@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import ModelError, SimulationError
 from ..stepper import Method
-from .csteps import METHOD_CODES, STATUS
+from .csteps import METHOD_CODES, status_error
 
 if TYPE_CHECKING:  # pragma: no cover
     from .backends import CBackend
@@ -82,6 +82,9 @@ class CTicker:
         pb = ctx + head + n
         pb[0:len(s.parameters)] = self.p.tolist()
         lib.bg_pre(pb, pb + len(s.parameters))
+        st = lib.bg_qstatus(pb + len(s.parameters))
+        if st:
+            raise status_error(s, st, " with these parameter values")
         object.__setattr__(self, "_ctx", (ctx, ctx + head, n))
         object.__setattr__(self, "tick", functools.partial(lib.bg_tick, ctx))
 
@@ -109,8 +112,7 @@ class CTicker:
         returns the value of :attr:`measure` after the step (0.0 without one)."""
         y = self.tick(*u)
         if y != y and self._ctx[0][3]:
-            raise SimulationError(f"system {self.backend.system.name!r}: "
-                                  f"{STATUS[int(self._ctx[0][3])]}")
+            raise status_error(self.backend.system, int(self._ctx[0][3]))
         return y
 
     def step_list(self, x: list[float], u: list[float]) -> list[float]:

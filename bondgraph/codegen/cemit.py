@@ -118,6 +118,16 @@ class CFunctions:
         ``i`` of sample ``b`` at ``[i * BG_B + b]`` of ``x``, ``u``, ``p``, ``q``, ``dx``), to be
         placed in a loop over ``b`` (the compiler interleaves or vectorises the samples); empty
         for the sparse layout.
+    outputs_q_body : str
+        Statements writing ``y[]`` that may read ``q[]`` and ``z[]`` (systems with implicit
+        blocks; empty otherwise: ``P_outputs_q`` then calls ``P_outputs``).
+    n_z : int
+        Unknowns of the implicit algebraic blocks (0 for an explicit system).
+    blocks_c : str
+        The C of the blocks (:mod:`.cblocks`, ``@P@`` for the prefix): LU helpers,
+        ``P_zsolve`` and ``P_zjac``.
+    block_kinds : tuple of str
+        Per block, how the C solves it (``"affine"``, ``"lu"``, ``"direct"``, ``"newton"``).
     sparse : bool
         The sparse layout of :mod:`.sparse`: ``q[]`` starts with the coefficients of the
         state-linear part ``A(p)``, the bodies loop over its pattern, and ``rhs_body`` and
@@ -143,6 +153,10 @@ class CFunctions:
     jac_q_body: str = ""
     sparse: bool = False
     rhs_q_block_body: str = ""
+    outputs_q_body: str = ""
+    n_z: int = 0
+    blocks_c: str = ""
+    block_kinds: tuple[str, ...] = ()
 
     @property
     def n_jac(self) -> int:
@@ -156,7 +170,8 @@ class CFunctions:
         for part in (self.n_states, self.n_inputs, self.n_parameters, self.n_outputs,
                      self.rhs_body, self.outputs_body, self.jac_body, self.jac_index,
                      self.n_derived, self.pre_body, self.rhs_q_body, self.jac_q_body,
-                     self.sparse, self.rhs_q_block_body):
+                     self.sparse, self.rhs_q_block_body, self.outputs_q_body, self.n_z,
+                     self.blocks_c):
             h.update(repr(part).encode())
             h.update(b"\0")
         return h.hexdigest()
@@ -191,6 +206,9 @@ class CFunctions:
             raise CodegenError(f"function prefix {prefix!r} is not a C identifier; use "
                                f"{c_identifier(prefix)!r}")
         qual = "static inline " if static else ""
+        if self.n_z:
+            from .cblocks import block_definitions
+            return block_definitions(self, prefix, qual)
         out = []
         for kind, code, res in (("rhs", self.rhs_body, "dx"), ("outputs", self.outputs_body, "y"),
                                 ("jac", self.jac_body, "jac")):
@@ -202,10 +220,14 @@ class CFunctions:
                    "    (void)p; (void)q;\n"
                    + "".join(f"    {ln}\n" for ln in self.pre_body.splitlines()) + "}\n")
         for kind, code, res in (("rhs", self.rhs_q_body, "dx"), ("jac", self.jac_q_body, "jac")):
-            out.append(f"{qual}void {prefix}_{kind}_q(const double *x, const double *u, "
+            out.append(f"{qual}int {prefix}_{kind}_q(const double *x, const double *u, "
                        f"const double *p, const double q[{nq}], double *{res})\n{{\n"
                        f"    (void)x; (void)u; (void)p; (void)q; (void){res};\n"
-                       + "".join(f"    {ln}\n" for ln in code.splitlines()) + "}\n")
+                       + "".join(f"    {ln}\n" for ln in code.splitlines())
+                       + "    return 0;\n}\n")
+        out.append(f"{qual}int {prefix}_outputs_q(const double *x, const double *u, "
+                   f"const double *p, const double *q, double *y)\n{{\n    (void)q;\n"
+                   f"    {prefix}_outputs(x, u, p, y);\n    return 0;\n}}\n")
         return "\n".join(out)
 
 
@@ -244,9 +266,6 @@ def emit_c(system: "ODESystem", *, cse: bool = True, sparse: bool | None = None)
     CodegenError
         An expression uses a symbol that is not a state, input or parameter, or a function
         without a C99 equivalent.
-    ImplicitBlockError
-        The system keeps an implicit algebraic block (not generated in C yet: the message names
-        the block; compile with ``algebraic="symbolic"`` for a small loop).
 
     Examples
     --------
@@ -254,9 +273,9 @@ def emit_c(system: "ODESystem", *, cse: bool = True, sparse: bool | None = None)
     >>> cf.rhs_body.splitlines()[0]          # doctest: +SKIP
     'const double cse_0 = ...;'
     """
-    system.require_explicit("the C code generator (C backend, compiled ticker, standalone C, "
-                            "FMU)")
     mode = system.n_states >= SPARSE_MIN_STATES if sparse is None else bool(sparse)
+    if system.blocks:
+        mode = False  # the blocks' own layout (:mod:`.cblocks`)
     cache = system.__dict__.get("_codegen")
     if cache is None:
         cache = {}
@@ -286,6 +305,10 @@ def _emit(system: "ODESystem", cse: bool, sparse: bool) -> CFunctions:
         parameter_names=system.parameter_names,
         output_names=system.output_names,
     )
+    if system.blocks:
+        from .cblocks import block_fields
+        return CFunctions(outputs_body="", **common, **block_fields(system, names, cse)
+                          )  # type: ignore[arg-type]
     if sparse:
         parts = affine_parts(system)
         fields = sparse_bodies(system, parts, names, cse)

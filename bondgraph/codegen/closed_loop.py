@@ -44,7 +44,8 @@ import numpy as np
 
 from ..errors import ModelError, SimulationError
 from ..stepper import Method
-from .backends import _STATUS, _nz, _rows, _vec
+from .backends import _nz, _rows, _vec
+from .csteps import STATUS as _STATUS
 from .cmodule import _c_source
 from .cffi_build import DEFAULT_FLAGS, CompiledModule, compile_module
 from .cemit import CodegenError

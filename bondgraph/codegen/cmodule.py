@@ -67,7 +67,7 @@ static double bg_tick(double *c{''.join(f", double u_{j}" for j in range(cf.n_in
     if (mi < 0) return 0.0;
     if (mi < {cf.n_states}) return x[mi];
     double y[{max(cf.n_outputs, 1)}] = {{0.0}};
-    bg_outputs(x, u, p, y);
+    bg_outputs_q(x, u, p, q, y);
     return y[mi - {cf.n_states}];
 }}
 
@@ -85,31 +85,44 @@ static int bg_sizes(int *out)
     return bg_NQ;
 }}
 
-static void bg_rhs_batch(long N, const double *X, const double *U, long su, const double *P,
-                         long sp, double *DX)
+static int bg_rhs_batch(long N, const double *X, const double *U, long su, const double *P,
+                        long sp, double *DX)
 {{
-    for (long k = 0; k < N; ++k)
-        bg_rhs(X + k * {cf.n_states}, U + k * su, P + k * sp, DX + k * {cf.n_states});
+    double q[bg_NQ];
+    int st = 0, sk;
+    for (long k = 0; k < N; ++k) {{
+        if (k == 0 || sp != 0) bg_pre(P + k * sp, q);
+        sk = bg_rhs_q(X + k * {cf.n_states}, U + k * su, P + k * sp, q, DX + k * {cf.n_states});
+        if (sk && !st) st = sk;
+    }}
+    return st;
 }}
 
+/* The status slot of q[] (implicit blocks: a singular parameter-only matrix), else 0. */
+static int bg_qstatus(const double *q) {{ return {1 if cf.n_z else 0} ? (int)q[bg_NQ - 1] : 0; }}
+
 static int bg_simulate(int method, const double *x0, const double *U, long su, const double *p,
-                       double dt, long nsub, long nsteps, double *X, double *Y, int want_y)
+                       double dt, long nsub, long nsteps, double *X, double *Y, int want_y,
+                       long *at)
 {{
     double *work = (method >= 2) ? (double *)malloc(sizeof(double) * bg_WORK + 1) : NULL;
     if (method >= 2 && work == NULL) return 4;
     for (int i = 0; i < {cf.n_states}; ++i) X[i] = x0[i];
     double q[bg_NQ];
     bg_pre(p, q);
-    int st = 0;
-    for (long k = 0; k < nsteps && st == 0; ++k) {{
+    int st = bg_qstatus(q);
+    long k = 0;
+    for (; k < nsteps && st == 0; ++k) {{
         double *xk = X + (k + 1) * {cf.n_states};
         for (int i = 0; i < {cf.n_states}; ++i) xk[i] = xk[i - {cf.n_states}];
-        if (want_y) bg_outputs(xk - {cf.n_states}, U + k * su, p, Y + k * {cf.n_outputs});
-        st = bg_step_q(method, xk, U + k * su, p, q, dt, nsub, work);
+        if (want_y) st = bg_outputs_q(xk - {cf.n_states}, U + k * su, p, q,
+                                      Y + k * {cf.n_outputs});
+        if (st == 0) st = bg_step_q(method, xk, U + k * su, p, q, dt, nsub, work);
     }}
+    *at = st ? k - 1 : nsteps;
     if (want_y && st == 0 && nsteps > 0)
-        bg_outputs(X + nsteps * {cf.n_states}, U + (nsteps - 1) * su, p,
-                   Y + nsteps * {cf.n_outputs});
+        st = bg_outputs_q(X + nsteps * {cf.n_states}, U + (nsteps - 1) * su, p, q,
+                          Y + nsteps * {cf.n_outputs});
     free(work);
     return st;
 }}
@@ -124,7 +137,11 @@ static int bg_step_batch(int method, long N, double *X, const double *U, long su
     int st = 0;
     double q[bg_NQ];
     for (long k = 0; k < N && st == 0; ++k) {{
-        if (k == 0 || sp != 0) bg_pre(P + k * sp, q);
+        if (k == 0 || sp != 0) {{
+            bg_pre(P + k * sp, q);
+            st = bg_qstatus(q);
+        }}
+        if (st) break;
         for (long s = 0; s < nsteps && st == 0; ++s)
             st = bg_step_q(method, X + k * {cf.n_states}, U + k * su, P + k * sp, q, dt, nsub,
                            work);
@@ -146,11 +163,18 @@ static int bg_step_batch(int method, long N, double *X, const double *U, long su
         double bg_tick(double *c%s);
         void bg_rhs_w(double *w);
         int bg_sizes(int *out);
-        void bg_rhs_batch(long N, const double *X, const double *U, long su, const double *P,
-                          long sp, double *DX);
+        int bg_rhs_batch(long N, const double *X, const double *U, long su, const double *P,
+                         long sp, double *DX);
         int bg_simulate(int method, const double *x0, const double *U, long su,
                         const double *p, double dt, long nsub, long nsteps, double *X,
-                        double *Y, int want_y);
+                        double *Y, int want_y, long *at);
+        int bg_rhs_q(const double *x, const double *u, const double *p, const double *q,
+                     double *dx);
+        int bg_outputs_q(const double *x, const double *u, const double *p, const double *q,
+                         double *y);
+        int bg_jac_q(const double *x, const double *u, const double *p, const double *q,
+                     double *jac);
+        int bg_qstatus(const double *q);
         int bg_step_batch(int method, long N, double *X, const double *U, long su,
                           const double *P, long sp, double dt, long nsub, long nsteps);
     """ % "".join(f", double u_{j}" for j in range(cf.n_inputs))

@@ -49,6 +49,8 @@ class CPrinter(C99CodePrinter):
             return "__unknown__"
         return got
 
+    _print_Dummy = _print_Symbol  # the unknowns of implicit blocks are dummies
+
     def _print_AppliedUndef(self, expr: Any) -> str:  # noqa: N802
         return self._print_not_supported(expr)  # never print a user-named function as code
 

@@ -10,7 +10,8 @@ loops that reuse them)
     ``u[]``. ``method`` is one of :data:`METHOD_CODES` (Euler, RK4, implicit Euler,
     trapezoidal). ``work`` holds ``P_WORK`` doubles (``n*n + 3*n``; only the implicit methods
     use it; it may be NULL for the explicit ones). Returns 0, or 1 when Newton did not converge,
-    2 when its matrix is singular, 3 for an unknown method.
+    2 when its matrix is singular, 3 for an unknown method, 4 when out of memory, 16 and
+    above when an implicit algebraic block failed (:func:`status_error` names it).
 
 The implicit methods solve ``x1 - x0 - h*(theta*f(x1) + (1-theta)*f(x0)) = 0`` with Newton on the
 dense Jacobian (Gaussian elimination with partial pivoting), the same iteration and stopping rule
@@ -19,12 +20,16 @@ as :class:`bondgraph.stepper.Stepper`, so both agree to rounding. Meant for smal
 
 from __future__ import annotations
 
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
+from ..errors import AlgebraicSolveError, SimulationError
 from ..stepper import Method
 from .cemit import CFunctions, CodegenError, c_identifier
 
-__all__ = ["METHOD_CODES", "STATUS", "step_functions", "work_size"]
+if TYPE_CHECKING:  # pragma: no cover
+    from ..odesystem import ODESystem
+
+__all__ = ["METHOD_CODES", "STATUS", "status_error", "step_functions", "work_size"]
 
 #: Integer code of each :class:`~bondgraph.stepper.Method` in the generated ``P_step``.
 METHOD_CODES: Mapping[Method, int] = {Method.EULER: 0, Method.RK4: 1,
@@ -35,7 +40,21 @@ METHOD_CODES: Mapping[Method, int] = {Method.EULER: 0, Method.RK4: 1,
 STATUS: Mapping[int, str] = {
     1: "the Newton iteration of the implicit step did not converge; reduce dt or raise substeps",
     2: "the Newton matrix of the implicit step is singular",
-    3: "unknown integration method"}
+    3: "unknown integration method",
+    4: "out of memory"}
+
+
+def status_error(system: "ODESystem", status: int, when: str = "") -> SimulationError:
+    """The exception for a non-zero status of the generated code: an
+    :class:`~bondgraph.errors.AlgebraicSolveError` naming the loop for a block failure (see
+    :mod:`.cblocks`), a :class:`~bondgraph.errors.SimulationError` otherwise; ``when`` (such
+    as ``" at t = 0.5 s"``) is appended."""
+    from .cblocks import block_status
+    got = block_status(system, status)
+    if got is not None:
+        return AlgebraicSolveError(f"system {system.name!r}: {got}{when}")
+    return SimulationError(f"system {system.name!r}: "
+                           f"{STATUS.get(int(status), f'status {int(status)}')}{when}")
 
 
 def work_size(n_states: int) -> int:
@@ -75,32 +94,36 @@ def step_functions(cf: CFunctions, prefix: str, *, newton_tol: float = 1e-10,
 static const int {P}_jrow[{nj}] = {{{rows}}};
 static const int {P}_jcol[{nj}] = {{{cols}}};
 
-{S}void {P}_euler(double *x, const double *u, const double *p, const double *q, double h,
+{S}int {P}_euler(double *x, const double *u, const double *p, const double *q, double h,
               long nsub)
 {{
     double k[{nd}];
+    int st;
     for (long s = 0; s < nsub; ++s) {{
-        {P}_rhs_q(x, u, p, q, k);
+        if ((st = {P}_rhs_q(x, u, p, q, k)) != 0) return st;
         for (int i = 0; i < {n}; ++i) x[i] += h * k[i];
     }}
+    return 0;
 }}
 
-{S}void {P}_rk4(double *x, const double *u, const double *p, const double *q, double h,
+{S}int {P}_rk4(double *x, const double *u, const double *p, const double *q, double h,
             long nsub)
 {{
     double k1[{nd}], k2[{nd}], k3[{nd}], k4[{nd}], xt[{nd}];
     const double h2 = h / 2.0, h6 = h / 6.0;
+    int st;
     for (long s = 0; s < nsub; ++s) {{
-        {P}_rhs_q(x, u, p, q, k1);
+        if ((st = {P}_rhs_q(x, u, p, q, k1)) != 0) return st;
         for (int i = 0; i < {n}; ++i) xt[i] = x[i] + h2 * k1[i];
-        {P}_rhs_q(xt, u, p, q, k2);
+        if ((st = {P}_rhs_q(xt, u, p, q, k2)) != 0) return st;
         for (int i = 0; i < {n}; ++i) xt[i] = x[i] + h2 * k2[i];
-        {P}_rhs_q(xt, u, p, q, k3);
+        if ((st = {P}_rhs_q(xt, u, p, q, k3)) != 0) return st;
         for (int i = 0; i < {n}; ++i) xt[i] = x[i] + h * k3[i];
-        {P}_rhs_q(xt, u, p, q, k4);
+        if ((st = {P}_rhs_q(xt, u, p, q, k4)) != 0) return st;
         for (int i = 0; i < {n}; ++i)
             x[i] = x[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
     }}
+    return 0;
 }}
 
 /* Solve A z = b in place (A row-major n x n, destroyed; b becomes z). 0 ok, 2 singular. */
@@ -140,17 +163,18 @@ static const int {P}_jcol[{nj}] = {{{cols}}};
     const int n = {n};
     double *A = work, *xn = work + n * n, *g = xn + n, *f0 = g + n;
     double jv[{nj}];
+    int st;
     for (long s = 0; s < nsub; ++s) {{
-        {P}_rhs_q(x, u, p, q, f0);
+        if ((st = {P}_rhs_q(x, u, p, q, f0)) != 0) return st;
         for (int i = 0; i < n; ++i) xn[i] = x[i] + h * f0[i];
         int ok = 0;
         for (int it = 0; it < {int(newton_maxiter)}; ++it) {{
-            {P}_rhs_q(xn, u, p, q, g);
+            if ((st = {P}_rhs_q(xn, u, p, q, g)) != 0) return st;
             for (int i = 0; i < n; ++i)
                 g[i] = xn[i] - x[i] - h * (theta * g[i] + (1.0 - theta) * f0[i]);
             for (int i = 0; i < n * n; ++i) A[i] = 0.0;
             for (int i = 0; i < n; ++i) A[i * n + i] = 1.0;
-            {P}_jac_q(xn, u, p, q, jv);
+            if ((st = {P}_jac_q(xn, u, p, q, jv)) != 0) return st;
             for (int k = 0; k < {cf.n_jac}; ++k)
                 A[{P}_jrow[k] * n + {P}_jcol[k]] -= h * theta * jv[k];
             if ({P}_solve(A, g)) return 2;
@@ -173,8 +197,8 @@ static const int {P}_jcol[{nj}] = {{{cols}}};
 {{
     const double h = dt / (double)nsub;
     switch (method) {{
-    case 0: {P}_euler(x, u, p, q, h, nsub); return 0;
-    case 1: {P}_rk4(x, u, p, q, h, nsub); return 0;
+    case 0: return {P}_euler(x, u, p, q, h, nsub);
+    case 1: return {P}_rk4(x, u, p, q, h, nsub);
     case 2: return {P}_theta(x, u, p, q, h, nsub, 1.0, work);
     case 3: return {P}_theta(x, u, p, q, h, nsub, 0.5, work);
     default: return 3;

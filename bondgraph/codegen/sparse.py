@@ -30,7 +30,7 @@ from .hoist import hoist
 if TYPE_CHECKING:  # pragma: no cover
     from ..odesystem import ODESystem
 
-__all__ = ["AffineParts", "linear_split", "affine_parts", "sparse_bodies"]
+__all__ = ["AffineParts", "linear_split", "affine_parts", "sparse_bodies", "grouped"]
 
 _ZERO = sympy.Integer(0)
 _ONE = sympy.Integer(1)
@@ -140,13 +140,15 @@ _PARAM = re.compile(r"p\[(\d+)\]")
 _GROUP_MIN = 4
 
 
-def _grouped(lines: list[str]) -> list[str]:
+def grouped(lines: list[str], target: str = "q") -> list[str]:
     """``q[k] = h(p[i], p[j]);`` statements of one shape (the same ``h``) as one loop over a
     static table of ``(k, i, j)``: straight-line code of thousands of stores through pointers
-    costs the C compiler's alias analysis quadratic time, a loop costs it nothing."""
+    costs the C compiler's alias analysis quadratic time, a loop costs it nothing. ``target``
+    is the array written (``q`` or a work array)."""
     groups: dict[str, list[list[int]]] = {}
+    cut = len(target) + 1
     for ln in lines:
-        dst, rhs = ln[2:].split("] = ", 1)
+        dst, rhs = ln[cut:].split("] = ", 1)
         shape = _PARAM.sub("p[@]", rhs)
         groups.setdefault(shape, []).append([int(dst)] + [int(m) for m in _PARAM.findall(rhs)])
     out: list[str] = []
@@ -154,7 +156,7 @@ def _grouped(lines: list[str]) -> list[str]:
         if len(rows) < _GROUP_MIN:
             for r in rows:
                 parts = shape.split("p[@]")
-                out.append(f"q[{r[0]}] = " + "".join(
+                out.append(f"{target}[{r[0]}] = " + "".join(
                     a + (f"p[{r[i + 1]}]" if i + 1 < len(parts) else "")
                     for i, a in enumerate(parts)))
             continue
@@ -164,7 +166,7 @@ def _grouped(lines: list[str]) -> list[str]:
         table = ", ".join("{" + _ints(r) + "}" for r in rows)
         out.append(f"{{ static const int g{g}_[{len(rows)}][{len(rows[0])}] = {{{table}}};")
         out.append(f"  for (int k = 0; k < {len(rows)}; ++k) {{ const int *t_ = g{g}_[k]; "
-                   f"q[t_[0]] = {expr} }} }}")
+                   f"{target}[t_[0]] = {expr} }} }}")
     return out
 
 
@@ -180,7 +182,7 @@ def sparse_bodies(system: "ODESystem", parts: AffineParts, names: Mapping[sympy.
         raise CodegenError(f"system {system.name!r}: cannot print the linear coefficients as C "
                            f"({type(exc).__name__}: {exc})") from None
     check(pr, "linear coefficients", system.name)
-    pre = _grouped(pre)
+    pre = grouped(pre)
     rest_exprs = [r for _, r in parts.rest] + [d for _, d in parts.jac_rest]
     derived, rewritten = hoist(rest_exprs, system.parameter_symbols)
     qnames = dict(names)
