@@ -14,13 +14,17 @@ import csv
 import math
 import shutil
 import subprocess
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pytest
 
+from bondgraph import C as Cel
 from bondgraph import AlgebraicSolveError, Method
+from bondgraph.components import Component, Domain
+from bondgraph.components.base import BuildContext
 from bondgraph.codegen import Backend, export_c, make_backend
 from bondgraph.codegen.cemit import emit_c
 from bondgraph.codegen.cffi_build import compiler_available
@@ -159,3 +163,32 @@ def test_fmu_of_the_bridge_validates_and_matches(bridge: Any, tmp_path: Path) ->
                                 relative_tolerance=1e-10)
         t, v = res["time"], res[name]
         assert v == pytest.approx(v_inf * (1 - np.exp(-t / tau)), rel=1e-6, abs=1e-9)
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class CubicCapacitor(Component):
+    """A capacitor with ``v = q / C + q^3 / Q3`` [V] (charge ``q`` [C] its state)."""
+
+    name: str
+    PORTS: ClassVar = (("p", Domain.ELECTRICAL), ("n", Domain.ELECTRICAL))
+
+    def build(self, ctx: BuildContext) -> None:
+        ctx.bg.connect(ctx.branch(self, self.p, self.n),
+                       Cel(ctx.qual(self), law=lambda q: q / C + q ** 3 / 1e-9))
+
+
+def test_a_loop_fed_by_a_nonlinear_capacitor_keeps_its_factors_in_q() -> None:
+    """M depends on parameters only, the right-hand side of the loop on q^3: the LU factors are
+    computed once per parameter set and every evaluation is one solve."""
+    m = from_netlist([b for b in wheatstone_bridge() if b.name != "Cb"], "cubic")
+    cap = m.add(CubicCapacitor("Cq"))
+    comps = {c.name: c for c in m.components}
+    m.connect(cap.p, comps["R5"].p)
+    m.connect(cap.n, comps["R5"].n)
+    s = m.compile(algebraic="implicit")
+    assert emit_c(s).block_kinds == ("lu",)
+    be, bm = make_backend(s, Backend.C, fallback=False), BoundModel(s)
+    for q in (0.0, 1e-3, -2e-3):
+        x, u = np.array([q]), np.array([2.0])
+        assert be.rhs(x, u) == pytest.approx(bm.rhs(x, u), rel=1e-12, abs=1e-15)
+        assert be.jacobian(x, u) == pytest.approx(bm.jacobian(x, u), rel=1e-11)

@@ -32,7 +32,7 @@ turns a code into an :class:`~bondgraph.errors.AlgebraicSolveError` message nami
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import sympy
 
@@ -43,6 +43,7 @@ from .sparse import grouped
 if TYPE_CHECKING:  # pragma: no cover
     from ..algebraic import AlgebraicBlock
     from ..odesystem import ODESystem
+    from .cemit import CFunctions
 
 __all__ = ["BlockCode", "emit_blocks", "block_status", "STATUS_BASE", "LU_ONCE_MAX",
            "STACK_MAX"]
@@ -474,7 +475,7 @@ def emit_blocks(system: "ODESystem", names: Mapping[sympy.Symbol, str], q0: int)
 
 
 def block_fields(system: "ODESystem", names: Mapping[sympy.Symbol, str], cse: bool
-                 ) -> dict[str, object]:
+                 ) -> dict[str, Any]:
     """The fields of :class:`~bondgraph.codegen.cemit.CFunctions` for a system with implicit
     blocks: ``q[]`` holds the hoisted parameter terms of ``f``, then the blocks' factors and
     maps, then the status slot; the Jacobian is the dense total derivative ``f_x + f_z dz/dx``."""

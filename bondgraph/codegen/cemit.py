@@ -307,8 +307,8 @@ def _emit(system: "ODESystem", cse: bool, sparse: bool) -> CFunctions:
     )
     if system.blocks:
         from .cblocks import block_fields
-        return CFunctions(outputs_body="", **common, **block_fields(system, names, cse)
-                          )  # type: ignore[arg-type]
+        return CFunctions(outputs_body="", **common,  # type: ignore[arg-type]
+                          **block_fields(system, names, cse))
     if sparse:
         parts = affine_parts(system)
         fields = sparse_bodies(system, parts, names, cse)
