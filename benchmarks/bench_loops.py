@@ -7,10 +7,13 @@
   loop (``algebraic="symbolic"``, what every loop got before) in the same run;
 * first use, each in a fresh process: ``import bondgraph``, ``stages.build_stage(CALIBRATED)``,
   the first compiled C module of the RC circuit with a cold cache;
-* a chain of 500 masses simulated with the numpy/Python backend against a hand-written numpy rhs.
+* a chain of 500 masses simulated with the numpy/Python backend against a hand-written numpy rhs;
+* implicit blocks in the compiled C backend (bridge, grids with four capacitors): cold build,
+  the first call at a parameter set (the block's LU), one rhs against the numpy backend.
 
-Usage: ``python benchmarks/bench_loops.py [--json] [--repeat N] [--quick]`` (``--quick``: grids
-up to n = 10, no closed-form baseline). Prints a table; with ``--json`` one JSON document.
+Usage: ``python benchmarks/bench_loops.py [--json] [--repeat N] [--quick] [--compiled-only]``
+(``--quick``: grids up to n = 10, no closed-form baseline; ``--compiled-only``: the compiled C
+rows alone). Prints a table; with ``--json`` one JSON document.
 """
 
 from __future__ import annotations
@@ -150,16 +153,62 @@ def chain_rows(repeat: int) -> list[dict[str, Any]]:
                  unit="x", target="", ok=None)]
 
 
+def compiled_rows(sizes: list[int], repeat: int) -> list[dict[str, Any]]:
+    """Implicit blocks in the compiled C backend: build with a cold cache, the first call at a
+    parameter set (``bg_pre``: the block's LU and ``Z = -M^-1 K``), one rhs, against numpy."""
+    from bondgraph.codegen import Backend, make_backend
+    rows: list[dict[str, Any]] = []
+    nets = [("Wheatstone bridge + C", wheatstone_bridge())]
+    nets += [(f"grid {n}x{n}, 4 C", resistor_grid(n, capacitors=4)) for n in sizes]
+    for label, net in nets:
+        s = from_netlist(net, "net").compile()
+        with tempfile.TemporaryDirectory() as cache:
+            t0 = time.perf_counter()
+            be = make_backend(s, Backend.C, fallback=False, cache=cache)
+            t_build = time.perf_counter() - t0
+        x, u = s.x0 + 0.1, np.array([1.0])
+        t0 = time.perf_counter()
+        be.rhs(x, u)
+        t_pre = time.perf_counter() - t0
+        m = BoundModel(s)
+        t_c = median_time(lambda: be.rhs(x, u), max(repeat * 20, 20))
+        t_np = median_time(lambda: m.rhs(x, u), max(repeat * 20, 20))
+        ev = be.rhs_evaluator()
+        ev.x[:] = x
+        ev.u[:] = u
+        t_w = median_time(ev.call, max(repeat * 200, 200))
+        rows += [dict(name=f"{label}: C module build (cold cache)", value=t_build, unit="s",
+                      target="", ok=None),
+                 dict(name=f"  first rhs at a parameter set (LU, Z = -M^-1 K)", value=t_pre,
+                      unit="s", target="", ok=None),
+                 dict(name="  compiled rhs (CRhs.call, one pointer)", value=t_w * 1e6,
+                      unit="us", target="", ok=None),
+                 dict(name="  compiled rhs (CBackend.rhs, arrays)", value=t_c * 1e6, unit="us",
+                      target="", ok=None),
+                 dict(name="  baseline: numpy BoundModel.rhs", value=t_np * 1e6, unit="us",
+                      target="", ok=None),
+                 dict(name="  speed-up of CRhs over numpy", value=t_np / t_w, unit="x",
+                      target="", ok=None)]
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON document")
     ap.add_argument("--repeat", type=int, default=3, help="repeats per timing (median)")
     ap.add_argument("--quick", action="store_true", help="small grids, no closed-form baseline")
+    ap.add_argument("--compiled-only", action="store_true",
+                    help="only the implicit blocks in the compiled C backend")
     a = ap.parse_args(argv)
+    if a.compiled_only:
+        rows = compiled_rows([5, 10] if a.quick else [5, 10, 30], a.repeat)
+        report("bondgraph: implicit blocks in compiled C", rows, machine_meta(a.repeat), a.json)
+        return 0
     sizes = [5, 10] if a.quick else [5, 10, 20, 30]
     rows = bridge_rows(a.quick)
     grid, fits = grid_rows(sizes, a.repeat)
-    rows += grid + first_use_rows() + chain_rows(a.repeat)
+    rows += grid + compiled_rows([5, 10] if a.quick else [5, 10, 30], a.repeat)
+    rows += first_use_rows() + chain_rows(a.repeat)
     meta = {**machine_meta(a.repeat), **fits}
     report("bondgraph: algebraic loops and first use", rows, meta, a.json)
     return 0

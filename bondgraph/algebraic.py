@@ -33,7 +33,8 @@ from sympy.solvers.solveset import NonlinearError
 from .errors import AlgebraicLoopError, ModelError
 
 __all__ = ["AlgebraicBlock", "LoopReport", "AlgebraicMode", "check_mode", "SYMBOLIC_MAX_VARIABLES",
-           "SYMBOLIC_MAX_TEARS", "SYMBOLIC_SMALL_LOOP", "SYMBOLIC_MAX_OPS", "strongly_connected", "eliminate", "make_block"]
+           "SYMBOLIC_MAX_TEARS", "SYMBOLIC_SMALL_LOOP", "SYMBOLIC_MAX_OPS", "strongly_connected", "eliminate", "make_block",
+           "max_matching", "subs_raw"]
 
 AlgebraicMode = Literal["auto", "symbolic", "implicit"]
 T = TypeVar("T", bound=Hashable)
@@ -231,7 +232,7 @@ def eliminate(vs: list[sympy.Symbol], exprs: dict[sympy.Symbol, sympy.Expr]
             continue
         ev = e[v]
         for w in users[v]:
-            e[w] = e[w].xreplace({v: ev})
+            e[w] = subs_raw(e[w], {v: ev})
             size[w] += size[v]
             deps[w].discard(v)
             deps[w] |= dv
@@ -250,21 +251,54 @@ def eliminate(vs: list[sympy.Symbol], exprs: dict[sympy.Symbol, sympy.Expr]
     final: dict[sympy.Symbol, sympy.Expr] = {v: v for v in unknowns}
     for v in reversed(eliminated):
         ex = e[v]
-        final[v] = ex.xreplace({d: final[d] for d in ex.free_symbols if d in final})
-    return unknowns, final, [z - e[z] for z in unknowns]
+        final[v] = subs_raw(ex, {d: final[d] for d in ex.free_symbols if d in final})
+    return unknowns, final, [sympy.Add(z, sympy.Mul(-1, e[z], evaluate=False), evaluate=False)
+                             for z in unknowns]
+
+
+_RAW = (sympy.Add, sympy.Mul)
+
+
+def subs_raw(ex: sympy.Expr, mapping: dict[sympy.Symbol, sympy.Expr]) -> sympy.Expr:
+    """``ex.xreplace(mapping)`` without re-canonicalising the sums and products on the way up.
+
+    ``xreplace`` rebuilds every ancestor of a replaced symbol through sympy's automatic
+    simplification (sorting and merging the terms of each sum and product), which is most of
+    the cost of eliminating a large network; here sums and products are rebuilt unevaluated,
+    so the result is the same expression as a tree, evaluated where it is used (coefficients
+    read by :func:`linear_coefficients`, printing, lambdify). Other nodes are rebuilt as usual.
+    """
+    if not mapping:
+        return ex
+
+    def rec(e: sympy.Expr) -> sympy.Expr:
+        got = mapping.get(e)  # type: ignore[call-overload]
+        if got is not None:
+            return got
+        if e.is_Atom:
+            return e
+        args = [rec(a) for a in e.args]
+        if all(a is b for a, b in zip(args, e.args)):
+            return e
+        if isinstance(e, _RAW):
+            return e.func(*args, evaluate=False)
+        return e.func(*args)
+    return rec(ex)
 
 
 def linear_coefficients(ex: sympy.Expr, zset: set[sympy.Symbol]
                         ) -> dict[sympy.Symbol, sympy.Expr] | None:
     """``{z: d ex / d z}`` when ``ex`` is affine in the symbols ``zset`` (read off its tree,
     much cheaper than ``sympy.diff`` on the nested sums a network gives), else ``None``."""
-    def lin(e: sympy.Expr) -> dict[sympy.Symbol, list[sympy.Expr]] | None:
+    Terms = list[tuple[sympy.Expr, ...]]  # a coefficient as a sum of products of factors
+
+    def lin(e: sympy.Expr) -> dict[sympy.Symbol, Terms] | None:
         if not (e.free_symbols & zset):
             return {}
         if e in zset:
-            return {e: [sympy.Integer(1)]}  # type: ignore[dict-item]
+            return {e: [()]}  # type: ignore[dict-item]
         if e.is_Add:
-            acc: dict[sympy.Symbol, list[sympy.Expr]] = {}
+            acc: dict[sympy.Symbol, Terms] = {}
             for a in e.args:
                 r = lin(a)
                 if r is None:
@@ -276,16 +310,17 @@ def linear_coefficients(ex: sympy.Expr, zset: set[sympy.Symbol]
             dep = [a for a in e.args if a.free_symbols & zset]
             if len(dep) != 1:
                 return None
-            rest = sympy.Mul(*[a for a in e.args if a is not dep[0]])
+            rest = tuple(a for a in e.args if a is not dep[0])
             r = lin(dep[0])
             if r is None:
                 return None
-            return {z: [rest * sympy.Add(*v)] for z, v in r.items()}
+            return {z: [rest + t for t in v] for z, v in r.items()}
         return None  # a power or a function of an unknown: nonlinear
     got = lin(ex)
     if got is None:
         return None
-    return {z: sympy.Add(*v) for z, v in got.items()}
+    # the products are built once, at the end (no sympy arithmetic on the way up the tree)
+    return {z: sympy.Add(*[sympy.Mul(*t) for t in v]) for z, v in got.items()}
 
 
 def _tree_size(ex: sympy.Expr) -> int:
@@ -325,19 +360,60 @@ def make_block(name: str, elements: tuple[str, ...], unknowns: list[sympy.Symbol
     return block
 
 
+def max_matching(n: int, adj: list[list[int]]) -> list[int]:
+    """Maximum bipartite matching of rows ``0..n-1`` to columns (``adj[i]``: the columns of row
+    ``i``): ``match[j]`` is the row matched to column ``j`` or -1. A greedy pass, then one
+    iterative depth-first augmenting path per unmatched row (Kuhn); for the bounded-degree
+    blocks of a network the greedy pass leaves few rows and each path is short. (No networkx:
+    importing it costs a large part of a small model's compile.)"""
+    match = [-1] * n
+    row_of = [-1] * n
+    for i in range(n):
+        for j in adj[i]:
+            if match[j] < 0:
+                match[j], row_of[i] = i, j
+                break
+    for root in range(n):
+        if row_of[root] >= 0:
+            continue
+        seen = [False] * n
+        # stack of (row, index of its next column to try); parent column per row on the path
+        stack = [(root, 0)]
+        via: list[int] = []
+        done = False
+        while stack and not done:
+            i, k = stack[-1]
+            if k >= len(adj[i]):
+                stack.pop()
+                if via:
+                    via.pop()
+                continue
+            stack[-1] = (i, k + 1)
+            j = adj[i][k]
+            if seen[j]:
+                continue
+            seen[j] = True
+            if match[j] < 0:  # augment along the path
+                via.append(j)
+                for (r, _), c in zip(stack, via):
+                    match[c], row_of[r] = r, c
+                done = True
+            else:
+                via.append(j)
+                stack.append((match[j], 0))
+    return match
+
+
 def _check_structure(block: AlgebraicBlock) -> None:
     """Reject a block whose Jacobian is structurally singular (no perfect matching)."""
-    import networkx as nx
     n = block.size
-    G = nx.Graph()
-    rows = [("r", i) for i in range(n)]
-    G.add_nodes_from(rows)
-    G.add_nodes_from(("z", j) for j in range(n))
-    G.add_edges_from((("r", i), ("z", j)) for (i, j), _ in block.jacobian)
-    match = nx.bipartite.hopcroft_karp_matching(G, top_nodes=rows)
-    matched = sum(1 for r in rows if r in match)
+    adj: list[list[int]] = [[] for _ in range(n)]
+    for (i, j), _ in block.jacobian:
+        adj[i].append(j)
+    match = max_matching(n, adj)
+    matched = sum(1 for j in range(n) if match[j] >= 0)
     if matched < n:
-        free = [block.unknowns[j] for j in range(n) if ("z", j) not in match]
+        free = [block.unknowns[j] for j in range(n) if match[j] < 0]
         raise AlgebraicLoopError(
             f"{block.describe()} is singular: its {n} equations fix only {matched} of its "
             f"unknowns (e.g. {', '.join(str(z) for z in free[:4])} is left undetermined). "

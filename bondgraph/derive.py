@@ -22,7 +22,7 @@ import sympy
 from .algebraic import (SYMBOLIC_MAX_OPS, SYMBOLIC_MAX_TEARS, SYMBOLIC_MAX_VARIABLES,
                         SYMBOLIC_SMALL_LOOP,
                         AlgebraicBlock, AlgebraicMode, LoopReport, check_mode, eliminate,
-                        make_block, strongly_connected, symbolic_solve)
+                        make_block, strongly_connected, subs_raw, symbolic_solve)
 from .causality import Causality, StorageCausality
 from .elements import GY, TF, C, De, Df, Element, I, Junction, R, Se, Sf, StorageState, ZeroJunction
 from .errors import AlgebraicLoopError, DerivativeCausalityError, ModelError
@@ -527,8 +527,8 @@ def _solve_loop(vs: list[sympy.Symbol], w: _Work, sol: dict[sympy.Symbol, sympy.
     ren = {z: sympy.Dummy(f"{w.owner[z].name}.{z.name[0]}{z.name[1:]}", real=True)
            for z in unknowns}
     for v, ex in final.items():
-        sol[v] = ex.xreplace(ren)
-    res = [r.xreplace(ren) for r in residuals]
+        sol[v] = subs_raw(ex, ren)
+    res = [subs_raw(r, ren) for r in residuals]
     loops.blocks.append(_RawBlock(elements, [ren[z] for z in unknowns], res))
     # linear: set from the block's Jacobian when the block is finished
     loops.reports.append(LoopReport(elements, len(vs), len(unknowns), "implicit", True,

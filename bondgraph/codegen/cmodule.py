@@ -90,8 +90,9 @@ static int bg_rhs_batch(long N, const double *X, const double *U, long su, const
 {{
     double q[bg_NQ];
     int st = 0, sk;
+    bg_pre(P, q);
     for (long k = 0; k < N; ++k) {{
-        if (k == 0 || sp != 0) bg_pre(P + k * sp, q);
+        if (k > 0 && sp != 0) bg_pre(P + k * sp, q);
         sk = bg_rhs_q(X + k * {cf.n_states}, U + k * su, P + k * sp, q, DX + k * {cf.n_states});
         if (sk && !st) st = sk;
     }}
