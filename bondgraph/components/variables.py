@@ -98,7 +98,7 @@ def _generic(comp: Component, system: "ODESystem", q: str, e: sympy.Expr, f: sym
     if names == ["p", "n"] and ports[0][1] is Domain.ELECTRICAL:
         got: dict[str, Any] = {"v": e, "i": sign * f}
         if dissipative:
-            got["LossPower"] = e * f
+            got["LossPower"] = sympy.Mul(e, f, evaluate=False)  # no expansion of a sum squared
         return got
     if len(ports) == 2 and names == ["flange_a", "flange_b"]:
         dom = ports[0][1]
@@ -108,7 +108,7 @@ def _generic(comp: Component, system: "ODESystem", q: str, e: sympy.Expr, f: sym
         else:
             got = {"f": force, "v_rel": f}
         if dissipative:
-            got["lossPower"] = e * f
+            got["lossPower"] = sympy.Mul(e, f, evaluate=False)
         return got
     if len(ports) == 1 and names == ["flange"]:
         vel = "w" if ports[0][1] is Domain.ROTATIONAL else "v"
