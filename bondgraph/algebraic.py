@@ -251,7 +251,9 @@ def eliminate(vs: list[sympy.Symbol], exprs: dict[sympy.Symbol, sympy.Expr]
     final: dict[sympy.Symbol, sympy.Expr] = {v: v for v in unknowns}
     for v in reversed(eliminated):
         ex = e[v]
-        final[v] = subs_raw(ex, {d: final[d] for d in ex.free_symbols if d in final})
+        # evaluated: a flat sum per variable (unevaluated, the back substitution would nest
+        # the shared expressions of its unknowns into trees that grow along the network)
+        final[v] = ex.xreplace({d: final[d] for d in ex.free_symbols if d in final})
     return unknowns, final, [sympy.Add(z, sympy.Mul(-1, e[z], evaluate=False), evaluate=False)
                              for z in unknowns]
 

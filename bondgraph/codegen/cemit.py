@@ -13,6 +13,12 @@ body               writes                meaning
 ``jac_body``       ``jac[n_jac]``        non-zero entries of ``df/dx`` at :attr:`CFunctions.jac_index`
 =================  ====================  =====================================================
 
+A system with implicit algebraic blocks (:attr:`ODESystem.blocks
+<bondgraph.odesystem.ODESystem.blocks>`) gets their solver in C too (:mod:`.cblocks`: a dense
+LU with partial pivoting, factored once per parameter set in ``P_pre`` when the loop's matrix
+depends on parameters only, Newton for nonlinear loops); its functions return a status (0, or a
+code naming the failed loop) and its Jacobian is the dense total derivative.
+
 No name of the model ever reaches the C code: symbols are replaced by array elements, the
 printer is sympy's own (so no string is evaluated) and names appear only in comments, after
 sanitising. :meth:`CFunctions.definitions` wraps the bodies into complete C functions with the

@@ -12,7 +12,9 @@ prefix ``P`` (default: the system name as an identifier) the header declares:
   doubles, only for the implicit ones) and ``P_step_rk4(x, u, &prm, dt, substeps)``.
 
 Arrays are ``x[P_N_STATES]``, ``u[P_N_INPUTS]``, ``y[P_N_OUTPUTS]`` in the order listed in the
-header comment. The optional example ``main`` simulates with constant inputs and prints CSV.
+header comment. A model with implicit algebraic blocks carries their solver in the source (a
+dense LU with partial pivoting, Newton for nonlinear loops: :mod:`.cblocks`); ``P_rhs`` and
+``P_outputs`` then factor the loop's matrix at every call, ``P_step`` once per call. The optional example ``main`` simulates with constant inputs and prints CSV.
 
 Examples
 --------
@@ -83,7 +85,9 @@ void {P}_rhs(const double *x, const double *u, const {P}_params *prm, double *dx
 void {P}_outputs(const double *x, const double *u, const {P}_params *prm, double *y);
 /* Advance x in place by dt [s] in `substeps` fixed steps, u held constant. work: {P}_WORK
    doubles (implicit methods only; may be NULL otherwise). Returns 0, 1 (Newton did not
-   converge), 2 (singular Newton matrix) or 3 (unknown method). */
+   converge), 2 (singular Newton matrix), 3 (unknown method), 4 (out of memory), or for a
+   model with implicit algebraic blocks 16 + 2 k (block k singular: a resistance in the loop
+   reached zero or infinity) and 17 + 2 k (Newton on block k did not converge). */
 int {P}_step({P}_method method, double *x, const double *u, const {P}_params *prm, double dt,
              int substeps, double *work);
 /* {P}_step with RK4. */
