@@ -179,7 +179,7 @@ def compiled_rows(sizes: list[int], repeat: int) -> list[dict[str, Any]]:
         t_w = median_time(ev.call, max(repeat * 200, 200))
         rows += [dict(name=f"{label}: C module build (cold cache)", value=t_build, unit="s",
                       target="", ok=None),
-                 dict(name=f"  first rhs at a parameter set (LU, Z = -M^-1 K)", value=t_pre,
+                 dict(name="  first CBackend.rhs (parameter checks, bg_pre: LU, Z)", value=t_pre,
                       unit="s", target="", ok=None),
                  dict(name="  compiled rhs (CRhs.call, one pointer)", value=t_w * 1e6,
                       unit="us", target="", ok=None),
@@ -199,7 +199,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="small grids, no closed-form baseline")
     ap.add_argument("--compiled-only", action="store_true",
                     help="only the implicit blocks in the compiled C backend")
+    ap.add_argument("--compile", nargs=2, type=int, metavar=("N", "CAPS"),
+                    help="print one compile time of the N x N grid with CAPS capacitors (pint "
+                         "loaded first; for A/B runs against an exported older tree on "
+                         "PYTHONPATH)")
     a = ap.parse_args(argv)
+    if a.compile:
+        from bondgraph.units import registry
+        registry()
+        model = from_netlist(resistor_grid(a.compile[0], capacitors=a.compile[1]), "grid")
+        t0 = time.perf_counter()
+        model.compile()
+        print(f"{time.perf_counter() - t0:.2f}")
+        return 0
     if a.compiled_only:
         rows = compiled_rows([5, 10] if a.quick else [5, 10, 30], a.repeat)
         report("bondgraph: implicit blocks in compiled C", rows, machine_meta(a.repeat), a.json)
