@@ -150,6 +150,9 @@ class CRhs:
         w[2 * n + m:2 * n + m + k] = self.p
         wp = mod.ffi.from_buffer("double[]", w)
         mod.lib.bg_pre(wp + 2 * n + m, wp + 2 * n + m + k)
+        st = mod.lib.bg_qstatus(wp + 2 * n + m + k)
+        if st:
+            raise status_error(s, st, " with these parameter values")
         object.__setattr__(self, "x", w[:n])
         object.__setattr__(self, "u", w[n:n + m])
         object.__setattr__(self, "dx", w[n + m:2 * n + m])
