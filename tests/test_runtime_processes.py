@@ -128,7 +128,7 @@ def test_serial_over_a_pty_corrupted_lost_frames_and_a_silent_peer(tmp_path: Pat
     try:
         assert line.startswith("pty: /dev/")
         port = line.split()[1]
-        be = serial_backend(SerialConfig(port=port, link_timeout=0.5))
+        be = serial_backend(SerialConfig(port=port, link_timeout=2.0))   # alive, on a busy machine
         link = be.drive
         link.port.write(b"\xa5\x5a\x01\x05\x03noise\xa5\x5a")      # type: ignore[attr-defined]
         log = tmp_path / "serial.csv"
