@@ -52,7 +52,8 @@ def test_lossy_tf_effort_in_delivers_eta_times_the_power(n, eta, E, v) -> None:
     sys = _effort_in(TF("tf", ratio=n, efficiency=eta))
     (dp,) = _rhs(sys, [2.0 * v], [E])            # state: momentum of the mass, p = m v
     assert dp == pytest.approx(eta * E / n - 3.0 * v, rel=1e-12)
-    assert "tf.eta" in sys.parameter_names or eta == 1.0
+    # the ideal transformer is exactly power conserving: no efficiency symbol in its equations
+    assert ("tf.eta" in sys.parameter_names) == (eta != 1.0)
     # power balance at rest of the mass (dp = 0): out = eta * in
     v_ss = eta * E / (n * 3.0)
     p_in = E * (v_ss / n)
