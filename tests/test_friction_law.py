@@ -91,9 +91,15 @@ def test_flat_band_law_per_direction() -> None:
 
 
 def test_flat_band_rejects_a_negative_coulomb_intercept() -> None:
-    with pytest.raises(ParameterError, match=r"FrictionBranch.flat_band: level = 1.0 is below "
-                                             r"viscous \* band = 2.0"):
+    with pytest.raises(ParameterError, match=r"FrictionBranch\.flat_band: level = 1\.0 is below "
+                                             r"viscous \* band = 2\.0; the Coulomb intercept "
+                                             r"level - viscous \* band would be negative \(raise "
+                                             r"the level or lower the slope\)"):
         FrictionBranch.flat_band(level=1.0, band=0.1, viscous=20.0)
+    # at the limit the intercept is zero: purely viscous beyond the band, still flat inside
+    edge = FrictionBranch.flat_band(level=2.0, band=0.1, viscous=20.0)
+    assert edge.coulomb == 0.0 and edge.force(0.05) == pytest.approx(2.0, rel=1e-15)
+    assert edge.force(0.3) == pytest.approx(20.0 * 0.3, rel=1e-15)
     with pytest.raises(ParameterError, match=r"FrictionBranch.flat_band: band must be > 0"):
         FrictionBranch.flat_band(level=1.0, band=0.0, viscous=1.0)
     with pytest.raises(ParameterError, match=r"FrictionBranch.flat_band: viscous must be >= 0"):
@@ -139,3 +145,15 @@ def test_law_errors_name_the_direction() -> None:
     with pytest.raises(ParameterError, match=r"FrictionLaw: negative must be a FrictionBranch, "
                                              r"got 'x'"):
         FrictionLaw(br, "x")  # type: ignore[arg-type]
+
+
+def test_flatness_tolerances() -> None:
+    def band(fs: float, line: float) -> FrictionBranch:   # Fc + b vs = line, Fs = fs
+        return FrictionBranch(line, fs, 0.1, 0.0, shape=FrictionShape.BAND)
+    off = band(1.0 + 1e-6, 1.0)                               # 1e-6 relative off the line
+    assert not off.is_flat() and off.is_flat(rel_tol=1e-5)
+    tiny = band(1e-13, 0.0)                                   # absolute floor 1e-12 [N]
+    assert tiny.is_flat() and not band(1e-11, 0.0).is_flat()
+    # with rel_tol = 0 only the absolute floor 1e-12 * max(Fs, 1) is left: 1.5e-12 at Fs = 1.5
+    assert band(1.5, 1.5 - 1.2e-12).is_flat(rel_tol=0.0)
+    assert not band(1.5, 1.5 - 1.8e-12).is_flat(rel_tol=0.0)
