@@ -157,3 +157,29 @@ def test_flatness_tolerances() -> None:
     # with rel_tol = 0 only the absolute floor 1e-12 * max(Fs, 1) is left: 1.5e-12 at Fs = 1.5
     assert band(1.5, 1.5 - 1.2e-12).is_flat(rel_tol=0.0)
     assert not band(1.5, 1.5 - 1.8e-12).is_flat(rel_tol=0.0)
+
+
+def test_smooth_band_law_by_hand_and_as_an_expression() -> None:
+    """The SMOOTH realisation of a BAND law: ``s (w+ g+ + w- g-) + v (w+ b+ + w- b-)`` with
+    ``s = tanh(v / v_reg)``, ``w+- = (1 +- s) / 2`` and the corner of ``max(1 - |v|/vs, 0)``
+    rounded to ``(a + sqrt(a^2 + 0.02^2)) / 2``."""
+    import sympy
+    law = FrictionLaw.flat_band(500.0, 4e4, 700.0, 1e5, 2.5e-3)
+    p, n, v_reg = law.positive, law.negative, 1e-4
+
+    def g(br: FrictionBranch, v: float) -> float:
+        a = 1.0 - abs(v) / br.stribeck_velocity
+        return br.coulomb + (br.static - br.coulomb) * (a + math.sqrt(a * a + 0.02 ** 2)) / 2
+
+    vs = [1e-3, 2.5e-3, 4e-3, -1e-3, -4e-3, 5e-5]
+    for v in vs:
+        s = math.tanh(v / v_reg)
+        wp, wn = (1 + s) / 2, (1 - s) / 2
+        hand = s * (wp * g(p, v) + wn * g(n, v)) + v * (wp * p.viscous + wn * n.viscous)
+        got = law.smooth(v, v_reg)
+        assert isinstance(got, float) and got == pytest.approx(hand, rel=1e-12)
+    sym = sympy.Symbol("v", real=True)
+    roles = {k: sympy.Float(x) for k, x in law.values().items()}
+    f = sympy.lambdify(sym, law.smooth_expr(sym, roles, sympy.Float(v_reg)), "math")
+    for v in vs:
+        assert f(v) == pytest.approx(law.smooth(v, v_reg), rel=1e-12)
