@@ -125,7 +125,10 @@ def test_with_values_keeps_the_shape_and_the_exponent() -> None:
 @pytest.mark.parametrize("kw, msg", [
     ({"coulomb": "x"}, r"FrictionBranch: coulomb must be a number, got 'x'"),
     ({"coulomb": math.nan}, r"FrictionBranch: coulomb = nan is not finite"),
-    ({"coulomb": 1.0, "static": 0.5}, r"FrictionBranch: static = 0.5 is below coulomb = 1.0"),
+    ({"coulomb": 1.0, "static": 0.5}, r"FrictionBranch: static = 0.5 is below coulomb = 1.0; "
+                                      r"the breakaway force must be >= the Coulomb force "
+                                      r"\(swap them\?\)"),
+    ({"coulomb": 1.0, "static": "x"}, r"FrictionBranch: static must be a number, got 'x'"),
     ({"coulomb": 1.0, "stribeck_velocity": 0.0},
      r"FrictionBranch: stribeck_velocity must be > 0, got 0.0"),
     ({"coulomb": 1.0, "viscous": -2.0}, r"FrictionBranch: viscous must be >= 0, got -2.0"),
@@ -183,3 +186,11 @@ def test_smooth_band_law_by_hand_and_as_an_expression() -> None:
     f = sympy.lambdify(sym, law.smooth_expr(sym, roles, sympy.Float(v_reg)), "math")
     for v in vs:
         assert f(v) == pytest.approx(law.smooth(v, v_reg), rel=1e-12)
+
+
+def test_branch_values_are_stored_as_floats() -> None:
+    """Integers (or numeric strings from a file) become floats once, at construction."""
+    br = FrictionBranch(2, 3, 1, 4, 2)           # type: ignore[arg-type]
+    vals = (br.coulomb, br.static, br.stribeck_velocity, br.viscous, br.exponent)
+    assert vals == (2.0, 3.0, 1.0, 4.0, 2.0) and all(type(x) is float for x in vals)
+    assert FrictionBranch("2.5").coulomb == 2.5   # type: ignore[arg-type]
