@@ -6,7 +6,8 @@ Table 2 cannot be used literally (see ``docs/stage.md``): its back-EMF constant 
 therefore fits a few parameters to those scalars with :func:`stages.fit.least_squares_fit`:
 
 ========================  =========================================================
-fitted (default)          ``Kb``, ``Ka``, ``R``, ``Fs_pos``, ``b_pos``, ``Fs_neg``, ``b_neg``
+fitted (default)          ``Kb`` (and ``Ka = Kb``), ``R``, ``Fs_pos``, ``b_pos``, ``Fs_neg``,
+                          ``b_neg``
 held (Table 2 / chosen)   ``L, Kg, J, lam, m, r_s, xi, mu_s``, ``eta_g = 1``; the flat static
                           band of Fig. 2a (``friction_exponent = 0``, band edge
                           ``vs = 2.5 mm/s``, ``Fc = Fs - b * 2.5 mm/s``)
@@ -15,7 +16,22 @@ targets                   :data:`PAPER_TARGETS`: terminal velocity at +24 V / -2
                           band in 0.05-0.15 s (a band); the +-2.4 / +-4.8 V runs barely move
                           (below 1 mm/s); Fig. 3 step: peak velocity 11 mm/s, overshoot
                           16.25 %, settling 0.24 s, leaving saturation at about 0.08 s
+physical bound            :data:`stages.plausible.PHYSICAL_BOUND` (band targets): steady
+                          electrical input at +-24 V <= 2 x 15 W = 30 W (the paper's 15 W
+                          motor, short-time overload), stall current ``24 V / R`` <= 12 A
+                          (the VNH5019 bridge's continuous rating), ``Ka = Kb`` in SI units
 ========================  =========================================================
+
+The bound exists because the scalar targets alone admit sets no real stage has (a fit once met
+them all with ``R = 0.72 Ohm``, ``Kb = 3.1e-3 V s/rad``, drawing 30 A / 712 W at 24 V from the
+15 W motor); see :mod:`stages.plausible` for its sources.
+
+Mutually inconsistent targets (``docs/stage.md``, "Calibration"): with a DC motor whose damping is
+electrical plus non-negative viscous friction, P control at ``K = 1e5 V/m`` and the +12.2 mm/s
+terminal velocity, leaving saturation at 0.08 s needs a velocity time constant near 0.02 s, and
+then the loop's damping ratio is at least ``0.5 sqrt((24 V - V_break) / (tau v K))`` (about 0.45):
+the overshoot stays below about 9 %, not 16.25 %; TARGETS.md's own check of the gain
+("leaves saturation around 0.1 s") is the consistent reading.
 
 Only a few combinations of the parameters are seen by these numbers (the thrust per volt
 ``Ka Kg xi / (R p)`` against the carriage's inertia and friction, the back-EMF ``Kb Kg / p``):
@@ -36,12 +52,14 @@ import numpy as np
 from .errors import StageError
 from .fit import FitResult, FreeParameter, least_squares_fit
 from .identify import rise_and_settling
+from .plausible import PHYSICAL_BOUND, PhysicalBound
 from .results import StepMetrics, step_metrics
 
 __all__ = ["CalibrationError", "Target", "PAPER_TARGETS", "OPEN_LOOP_VOLTAGES",
            "open_loop_runs", "OpenLoopRun", "ClosedLoopRun", "closed_loop", "StepMetrics",
            "step_metrics", "step_response", "twin_features", "calibrate", "CalibrationReport",
-           "STEP_GAIN", "BAND", "LOW_VOLTAGES", "write_calibration", "FREE_DEFAULT"]
+           "STEP_GAIN", "BAND", "LOW_VOLTAGES", "write_calibration", "FREE_DEFAULT",
+           "PhysicalBound", "PHYSICAL_BOUND"]
 
 #: The 12 open-loop voltages of Fig. 2b [V].
 OPEN_LOOP_VOLTAGES = (24.0, 19.2, 14.4, 9.6, 4.8, 2.4, -2.4, -4.8, -9.6, -14.4, -19.2, -24.0)
@@ -274,6 +292,8 @@ def twin_features(stage: Any, params: Any = None, *, runs: list[OpenLoopRun] | N
     feats["ol_settle_min"] = min(settles)
     low = [abs(by_v[V].terminal) for V in LOW_VOLTAGES if V in by_v]
     feats["ol_low_speed"] = max(low) if low else math.nan
+    feats.update(PHYSICAL_BOUND.features(stage.params if params is None else params,
+                                         {r.voltage: r.terminal for r in runs}))
     m = step_metrics(*_step_arrays(stage, params, step), step=1e-3)
     feats.update({"step_peak_velocity": m.peak_velocity, "step_overshoot": m.overshoot,
                   "step_settling": m.settling, "step_sse": m.steady_state_error,
@@ -345,7 +365,8 @@ class CalibrationReport:
         return "\n".join(lines)
 
 
-FREE_DEFAULT = ("Kb", "Ka", "R", "Fs_pos", "b_pos", "Fs_neg", "b_neg")
+#: Parameters fitted by default (``Ka`` follows ``Kb``: equal in SI for a DC motor).
+FREE_DEFAULT = ("Kb", "R", "Fs_pos", "b_pos", "Fs_neg", "b_neg")
 
 #: Bounds of the parameters :func:`calibrate` can fit [their units].
 BOUNDS: Mapping[str, tuple[float, float]] = {
@@ -368,7 +389,8 @@ def flat_band(p: Any, band: float = BAND) -> Any:
 
 def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
               targets: Sequence[Target] = PAPER_TARGETS, max_nfev: int = 40,
-              progress: bool = True) -> CalibrationReport:
+              progress: bool = True, bound: PhysicalBound | None = PHYSICAL_BOUND
+              ) -> CalibrationReport:
     """Fit the twin to the paper's reported numbers.
 
     Parameters
@@ -378,7 +400,8 @@ def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
         band of Fig. 2a first (:func:`flat_band`).
     free : sequence of str
         Parameter names to fit (from :data:`BOUNDS`); a fitted ``Fs_*`` or ``b_*`` keeps the
-        band flat by setting ``Fc_* = Fs_* - b_* * 2.5 mm/s``.
+        band flat by setting ``Fc_* = Fs_* - b_* * 2.5 mm/s``; a fitted ``Kb`` sets ``Ka = Kb``
+        unless ``Ka`` is fitted too.
     targets : sequence of Target
         Numbers to fit (default :data:`PAPER_TARGETS`).
     max_nfev : int
@@ -386,6 +409,10 @@ def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
         per free parameter for the Jacobian).
     progress : bool
         Show a progress bar.
+    bound : PhysicalBound or None
+        Physical plausibility bound added to the targets (default
+        :data:`stages.plausible.PHYSICAL_BOUND`: <= 30 W at +-24 V, stall <= 12 A, Ka = Kb);
+        ``None`` fits the paper's numbers alone.
 
     Returns
     -------
@@ -418,10 +445,13 @@ def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
         v0 = float(getattr(p0, n))
         specs.append(FreeParameter(n, min(max(v0, lo), hi), lo, hi, p0.info[n].unit,
                                    p0.info[n].description))
-    targets = tuple(targets)
+    targets = tuple(targets) + (bound.targets() if bound is not None else ())
+    tie_ka = "Kb" in free and "Ka" not in free
 
     def params_of(vals: Mapping[str, float]) -> Any:
         upd = dict(vals)
+        if tie_ka:
+            upd["Ka"] = upd["Kb"]
         for tag in ("pos", "neg"):
             fs = upd.get(f"Fs_{tag}", getattr(p0, f"Fs_{tag}"))
             b = upd.get(f"b_{tag}", getattr(p0, f"b_{tag}"))
@@ -447,6 +477,9 @@ def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
         f"{t.name} in {t.band[0]:g}-{t.band[1]:g} {t.unit}" for t in targets)
         + f" (residual RMS {fit.residual_rms:.3g} tolerances)")
     pf_named = pf.with_values(fit.values, name="calibrated", fitted_to=note)
+    if tie_ka:
+        pf_named = pf_named.with_values({"Ka": pf_named.Kb}, fitted_to="equal to the fitted Kb "
+                                        "(a DC motor's Ka = Kb in SI units)")
     fc = {f"Fc_{t}": getattr(pf_named, f"Fc_{t}") for t in ("pos", "neg")}
     pf_named = pf_named.with_values(fc, fitted_to="stage-twin calibrate: Fs - b * 2.5 mm/s, so "
                                     "the curve is flat for |v| < 2.5 mm/s (Fig. 2a)")

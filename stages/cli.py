@@ -4,7 +4,7 @@ Usage::
 
     stage-twin identify LOG.csv [LOG.csv ...] [--columns time=t,voltage=u,counts=enc]
                         [--params FILE] [--band 2.5] [--out DIR]
-    stage-twin calibrate --out FILE [--params FILE] [--free Kb,Ka,R,...] [--max-nfev 40]
+    stage-twin calibrate --out FILE [--params FILE] [--free Kb,R,...] [--max-nfev 40]
                          [--allow-miss]
     stage-twin reproduce [--out DIR] [--params FILE] [--sweep-duration 25]
     stage-twin supervisor fit NOMINAL.csv... --out supervisor.json [--params PARAMS.json]
@@ -323,8 +323,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "is replaced only if you name it)")
     c.add_argument("--params", default=None,
                    help="starting parameter JSON (default: the packaged calibrated set)")
-    c.add_argument("--free", default="Kb,Ka,R,Fs_pos,b_pos,Fs_neg,b_neg",
-                   help="comma-separated names to fit")
+    c.add_argument("--free", default="Kb,R,Fs_pos,b_pos,Fs_neg,b_neg",
+                   help="comma-separated names to fit (Ka follows Kb unless named)")
     c.add_argument("--max-nfev", default="40", help="budget of optimiser steps")
     c.add_argument("--allow-miss", action="store_true",
                    help="write the set even if a target is missed")
