@@ -25,7 +25,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .calibrate import BAND, STEP_GAIN, open_loop_runs, step_metrics, step_response
+from .calibrate import BAND, LOW_SPEED, LOW_VOLTAGES, STEP_GAIN, open_loop_runs, step_metrics, \
+    step_response
+from .reproduce_checks import (asymmetric_slopes, band_edges_ok, barely_move, inside, mark,
+                               roots_trend, soft_stiff_tradeoff, within, zones_grow)
 from .control import SOFT_SCALE as _SOFT, STIFF_KD, PDController
 from .errors import StageError
 from .sim import run_closed_loop
@@ -79,15 +82,7 @@ class ReproductionReport:
 
 
 def _ok(twin: float, paper: float, tol: float = 0.1) -> str:
-    return "yes" if math.isfinite(twin) and abs(twin - paper) <= tol * abs(paper) else "no"
-
-
-def _yes(ok: bool) -> str:
-    return "yes" if ok else "no"
-
-
-def _in(twin: float, lo: float, hi: float) -> str:
-    return "yes" if lo * 0.9 <= twin <= hi * 1.1 else "no"
+    return mark(within(twin, paper, tol))
 
 
 def _sweep_reference(A: float, f0: float = 0.5, f1: float = 2.0, T: float = 25.0) -> Any:
@@ -214,8 +209,13 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
 
     Examples
     --------
-    >>> rep = reproduce("out/reproduce")          # doctest: +SKIP
-    >>> print(rep.markdown())                     # doctest: +SKIP
+    The whole run takes minutes (``stage-twin reproduce --out out/reproduce`` from the shell);
+    its report is a table of rows like this one, whose check is computed, never written:
+
+    >>> from stages.reproduce_checks import mark, within
+    >>> row = ReproductionRow("3", "overshoot", "16.25 %", "14.72 %", mark(within(0.1472, 0.1625)))
+    >>> print(ReproductionReport((row,)).markdown().splitlines()[-1])
+    | 3 | overshoot | 16.25 % | 14.72 % | yes |  |
     """
     import matplotlib
     matplotlib.use("Agg")
@@ -269,16 +269,18 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     moving = [r for r in runs if abs(r.terminal) > BAND]
     st = [r.settle for r in moving]
     rows.append(ReproductionRow("2b / 4.1", "open-loop settling (2 %), runs beyond the band",
-                                "0.05-0.15 s", f"{min(st):.3f}-{max(st):.3f} s",
-                                "yes" if min(st) >= 0.05 and max(st) <= 0.15 else "no",
+                                "0.05-0.15 s",
+                                f"{min(st):.3f}-{max(st):.3f} s" if st else "no run moves",
+                                mark(inside(st, 0.05, 0.15)),
                                 f"{len(moving)} of 12 runs leave the +-2.5 mm/s band"))
-    slow = [r for r in runs if abs(r.terminal) <= BAND]
-    if slow:
-        rows.append(ReproductionRow("2b", "runs inside the static band",
-                                    "+-2.4 V (and +-4.8 V) barely move",
-                                    ", ".join(f"{r.voltage:+.1f} V: {r.terminal * 1e3:+.2f} mm/s"
-                                              for r in slow), "-",
-                                    "their 2 % settling is not meaningful (creep)"))
+    low = [by_v[V] for V in LOW_VOLTAGES if V in by_v]
+    rows.append(ReproductionRow("2b", "low-voltage runs (+-2.4, +-4.8 V)", "barely move",
+                                ", ".join(f"{r.voltage:+.1f} V: {r.terminal * 1e3:+.2f} mm/s"
+                                          for r in low),
+                                mark(barely_move([r.terminal for r in low], LOW_SPEED)),
+                                f"below {LOW_SPEED * 1e3:g} mm/s (under 10 % of the 24 V "
+                                "speed); runs inside the band creep, their settling is not "
+                                "meaningful"))
     t70 = [r.t70 for r in moving]
     rows.append(ReproductionRow("2b", "70 % rise marks", "(triangles, no numbers)",
                                 f"{min(t70):.3f}-{max(t70):.3f} s", "-"))
@@ -293,15 +295,15 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     figs["fig2a"] = _save(fig, out / "fig2a_friction.png")
     band_edges = (fid.positive.band_edge, fid.negative.band_edge)
     slopes = (fid.positive.viscous, fid.negative.viscous)
-    flat_ok = all(math.isfinite(e) and abs(e - BAND) <= 0.2 * BAND for e in band_edges)
-    asym = slopes[0] > 0 and slopes[1] > 0 and abs(slopes[1] / slopes[0] - 1) > 0.05
+    flat_ok = band_edges_ok(band_edges, BAND, 0.2)
+    asym = asymmetric_slopes(slopes, 0.05)
     rows.append(ReproductionRow(
         "2a", "static band edges (viscous line meets the breakaway level)", "+-2.5 mm/s",
-        f"+{band_edges[0] * 1e3:.2f} / -{band_edges[1] * 1e3:.2f} mm/s", _yes(flat_ok),
+        f"+{band_edges[0] * 1e3:.2f} / -{band_edges[1] * 1e3:.2f} mm/s", mark(flat_ok),
         "within 20 % of 2.5 mm/s (read off a figure)"))
     rows.append(ReproductionRow(
         "2a", "viscous slopes beyond the band (at the screw)", "linear, asymmetric",
-        f"+ {slopes[0]:.4g} / - {slopes[1]:.4g} N*m*s/m", _yes(asym),
+        f"+ {slopes[0]:.4g} / - {slopes[1]:.4g} N*m*s/m", mark(asym),
         f"ratio - / + = {slopes[1] / slopes[0]:.2f}; identified at the carriage b = "
         f"{fid.carriage_forces(p.screw_ratio, p.xi)['b_pos']:.3g} / "
         f"{fid.carriage_forces(p.screw_ratio, p.xi)['b_neg']:.3g} N*s/m vs set "
@@ -338,8 +340,9 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
         ReproductionRow("3", "settling time (2 %)", "0.24 s", f"{m.settling:.3f} s",
                         _ok(m.settling, 0.24)),
         ReproductionRow("3", "steady-state error", "near zero",
-                        f"{m.steady_state_error * 1e6:.2f} um", "yes" if abs(
-                            m.steady_state_error) < 1e-5 else "no", "< 1 % of the step"),
+                        f"{m.steady_state_error * 1e6:.2f} um",
+                        mark(inside([abs(m.steady_state_error)], 0.0, 1e-5)),
+                        "< 1 % of the step"),
         ReproductionRow("3", "leaves saturation", "about 0.08 s", f"{m.leaves_saturation:.3f} s",
                         _ok(m.leaves_saturation, 0.08)),
     ]
@@ -375,20 +378,20 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     a1.legend(fontsize=7, loc="lower left", ncol=2)
     a1.set_title(f"Fig. 4: sine sweep 0.5 -> 2 Hz, {SINE_AMPLITUDE * 1e3:g} mm, stiff PD")
     figs["fig4"] = _save(fig, out / "fig4_sweep.png")
-    grows = zone_rows[0][0] < zone_rows[1][0] < zone_rows[2][0]
-    effort = zone_rows[0][1] < zone_rows[2][1]
+    zones_ok = zones_grow([z[0] for z in zone_rows], [z[1] for z in zone_rows])
     for zi, (e_max, u_max) in enumerate(zone_rows):
         rows.append(ReproductionRow("4", f"zone {['I', 'II', 'III'][zi]} max error / effort",
                                     ["tracks; fluctuation at reversals", "error grows",
                                      "error and effort grow"][zi],
                                     f"{e_max * 1e3:.3f} mm / {u_max:.1f} V",
-                                    "yes" if grows and effort else "no",
+                                    mark(zones_ok),
                                     "qualitative: no numbers in the paper"))
 
     # ---- Fig. 5a: 1 Hz tracking, soft vs stiff
     ref1 = lambda t: SINE_AMPLITUDE * np.sin(2 * np.pi * t)  # noqa: E731
     fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
     res5 = {}
+    err5: dict[str, float] = {}
     for label, s in (("stiff", 1.0), ("soft", SOFT_SCALE)):
         run = run_closed_loop(stage, _on_ticks(ref1, 3.0), 3.0,
                               _pd(p, STEP_GAIN * s, KD_STIFF * s), params=p)
@@ -398,11 +401,15 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
         a1.plot(run.t, e * 1e3, lw=0.8, label=f"{label}: Kp={STEP_GAIN * s:.0e} V/m")
         a2.plot(run.t, run.voltage, lw=0.8, label=label)
         sel = run.t > 1.0
+        err5[label] = float(np.max(np.abs(e[sel])))
         rows.append(ReproductionRow("5a", f"{label} 1 Hz: max error / max effort",
                                     "stiff: small error, fluctuation; soft: larger error",
-                                    f"{np.max(np.abs(e[sel])) * 1e3:.3f} mm / "
-                                    f"{np.max(np.abs(run.voltage[sel])):.1f} V", "-",
-                                    "qualitative"))
+                                    f"{err5[label] * 1e3:.3f} mm / "
+                                    f"{np.max(np.abs(run.voltage[sel])):.1f} V",
+                                    mark(soft_stiff_tradeoff(err5.get("stiff", math.nan),
+                                                             err5[label]))
+                                    if label == "soft" else "-",
+                                    "qualitative; the soft row checks soft error > stiff error"))
     a1.set_ylabel("tracking error [mm]")
     a2.set_ylabel("voltage [V]")
     a2.set_xlabel("time [s]")
@@ -427,15 +434,13 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     ax.set_title("Fig. 5b: dominant closed-loop roots (discrete PD, 1-sample delay)")
     ax.grid(True, alpha=0.3)
     figs["fig5b"] = _save(fig, out / "fig5b_roots.png")
-    stiff_real = bool(np.all(np.abs(dom_a[int(np.argmin(np.abs(scales - 1.0)))].imag) < 1e-6))
     soft_complex = bool(np.any(np.abs(dom_a[(scales > 0.2) & (scales < 0.8)].imag) > 1e-3))
     k1 = int(np.argmin(np.abs(scales - 1.0)))
     k05 = int(np.argmin(np.abs(scales - 0.5)))
-    moves_right = float(np.max(dom_a[k05].real)) > float(np.max(dom_a[k1].real))
     rows.append(ReproductionRow("5b", "dominant roots vs stiffness",
                                 "real (stiff) -> move right -> complex pair (too soft)",
                                 f"stiff: {_fmt(dom_a[k1])}; x0.5 (soft): {_fmt(dom_a[k05])}",
-                                "yes" if stiff_real and soft_complex and moves_right else "no"))
+                                mark(roots_trend(dom_a[k1], dom_a[k05], soft_complex))))
     bar.close()
     rep = ReproductionReport(tuple(rows), figs, out)
     (out / "report.md").write_text(_report_text(rep, p))
