@@ -38,6 +38,7 @@ Examples
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 import warnings
 from dataclasses import dataclass, replace
@@ -51,7 +52,7 @@ from bondgraph.numeric import BoundModel
 from bondgraph.stepper import Method, Stepper
 from bondgraph.stickslip import StickSlipStepper
 
-from .control import Controller, Measurement, ModeSwitch
+from .control import Controller, Measurement, ModeSwitch, PDController
 from .control.references import Reference
 from .encoder import EDGE_EPS
 from .errors import StageSignalError, StageSimulationError
@@ -60,6 +61,7 @@ from .model import FrictionModel, StageModel, _compile, build_stage
 from .obstruction import Obstruction, Wall
 from .params import StageParams
 from .results import ClosedLoopResult, StepMetrics, step_metrics
+from .sim_kernels import pd_loop
 from .supervisor.base import Mode, Supervisor, SupervisorEvent
 
 __all__ = ["PlantStepper", "ClosedLoopResult", "StepMetrics", "step_metrics", "run_closed_loop",
@@ -72,6 +74,7 @@ DEFAULT_SUBSTEPS = 8
 #: (a 1 -> 1.5 drift is a staircase of 100 steps of 0.5 %).
 FRICTION_RESOLUTION = 5e-3
 _FRICTION_KEYS = ("Fc_pos", "Fs_pos", "b_pos", "Fc_neg", "Fs_neg", "b_neg")
+_MODE_VALUE = {m: m.value for m in Mode}     # Mode.value is a descriptor: slow per tick
 
 
 class PlantStepper(Protocol):
@@ -376,6 +379,15 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
     nx = len(x)
     u = [0.0] * len(names)
     plain = gate is None and (iv, ip) == (0, 1) and len(names) == 2
+    if (type(controller) is PDController and switch is None and supervisor is None
+            and fcount is None and fvolt is None and not measure_current and not changes
+            and plain and tick is not None and controller.delay_samples <= 1):
+        # the loop users run most: the same arithmetic inline (stages.sim_kernels)
+        X, cnt, volt, appl = pd_loop(float(controller.kp), float(controller.kd),
+                                     float(controller.dt), float(controller.v_max),
+                                     controller.delay_samples == 1, x, tick, unpack, xb, ix,
+                                     cpm, eps, tl, ref, P, vs)
+        return _result(plan, segments, X, cnt, volt, appl, None, [], fs, ix)
     state = controller.init()
     sup_step = supervisor.step if supervisor is not None else None
     sup_state = supervisor.init() if supervisor is not None else None
@@ -433,7 +445,8 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
             else:
                 x = step(x, u)
         X.append(x)
-    return _result(plan, segments, X, cnt, volt, appl, mode, events, fs, ix)
+    return _result(plan, segments, X, cnt, volt, appl, mode if switch is not None else None,
+                   events, fs, ix)
 
 
 def _stepper(stepper: PlantStepper, x: list[float]) -> tuple[Any, Any, Any, Any]:
@@ -457,10 +470,14 @@ def _epoch(plant: StageModel, p: StageParams, new_p: StageParams, place_wall: bo
 
 
 def _result(plan: _Plan, segments: list[tuple[int, StageModel, StageParams]], X: list[Any],
-            cnt: list[int], volt: list[float], appl: list[float], mode: list[Mode],
+            cnt: list[int], volt: list[float], appl: list[float], mode: list[Mode] | None,
             events: list[SupervisorEvent], fs: FaultSet, ix: int) -> ClosedLoopResult:
+    """The result arrays (``mode=None``: stiff throughout)."""
     n = plan.t.size - 1
-    Xa = np.array(X).T
+    nx = len(X[0])
+    # rows of floats -> (states, ticks): fromiter over the chained rows is ~2x np.array(X)
+    Xa = np.fromiter(itertools.chain.from_iterable(X), float, count=len(X) * nx).reshape(
+        len(X), nx).T
     if not np.all(np.isfinite(Xa)):
         k = int(np.flatnonzero(~np.all(np.isfinite(Xa), axis=0))[0])
         raise StageSimulationError(f"run_closed_loop: the state became non-finite at t = "
@@ -469,9 +486,12 @@ def _result(plan: _Plan, segments: list[tuple[int, StageModel, StageParams]], X:
     plant = segments[0][1]
     sysm = plant.system
     names = sysm.input_names
+    volt_a = np.array(volt, dtype=float)
+    appl_a = volt_a.copy() if appl is volt else np.array(appl, dtype=float)
+    load_a = np.array(plan.load, dtype=float)
     U = np.zeros((len(names), n + 1))
-    U[names.index(plant.voltage_input)] = appl
-    U[names.index(plant.load_input)] = plan.load
+    U[names.index(plant.voltage_input)] = appl_a
+    U[names.index(plant.load_input)] = load_a
     if plant.wall_input is not None and plan.gate is not None:
         U[names.index(plant.wall_input)] = plan.gate
     io = sysm.output_names
@@ -483,11 +503,12 @@ def _result(plan: _Plan, segments: list[tuple[int, StageModel, StageParams]], X:
                 Xa[:, k0:k1], U[:, k0:k1])
     side = plan.wall.side if plan.wall is not None else 1
     force = side * Y[io.index("wall.force")] if "wall.force" in io else np.zeros(n + 1)
-    tl = plan.t.tolist()
-    pin = np.array([fs.driver_fault(tk) for tk in tl], dtype=bool) if fs else np.zeros(n + 1, bool)
+    pin = (np.array([fs.driver_fault(tk) for tk in plan.t.tolist()], dtype=bool) if fs
+           else np.zeros(n + 1, bool))
     return ClosedLoopResult(
-        plan.t, np.asarray(plan.ref), Xa[ix].copy(), np.asarray(cnt, dtype=np.int64),
-        np.asarray(volt), Y[io.index(plant.current_output)],
-        Y[io.index(plant.velocity_output)], applied=np.asarray(appl), contact_force=force,
-        mode=np.array([m.value for m in mode]), events=tuple(events),
-        load=np.asarray(plan.load), driver_fault=pin)
+        plan.t, np.array(plan.ref, dtype=float), Xa[ix].copy(),
+        np.array(cnt, dtype=np.int64), volt_a, Y[io.index(plant.current_output)],
+        Y[io.index(plant.velocity_output)], applied=appl_a, contact_force=force,
+        mode=(np.full(n + 1, Mode.STIFF.value) if mode is None else
+              np.array([_MODE_VALUE[m] for m in mode])), events=tuple(events),
+        load=load_a, driver_fault=pin)

@@ -1,0 +1,89 @@
+"""Tight loops of :func:`stages.sim.run_closed_loop` for the common case (an internal module).
+
+The runner's general loop builds a :class:`~stages.control.Measurement` and calls the
+controller's ``step`` at every tick, which costs about as much as the compiled plant tick itself.
+For the loop users run most, a :class:`~stages.control.PDController` alone (no supervisor, no
+encoder or bridge faults, no plant changes, inputs ``(V, P)``, a delay of 0 or 1 sample),
+:func:`pd_loop` runs the same arithmetic inline, in the same order, so the result is identical
+to the last bit (``tests/test_sim_speed.py`` compares the two paths).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable
+
+from .errors import StageSimulationError
+
+__all__ = ["pd_loop"]
+
+
+def pd_loop(kp: float, kd: float, dt: float, v_max: float, delayed: bool, x: list[float],
+            tick: Callable[..., Any], unpack: Callable[[Any, int], list[float]], xb: Any,
+            ix: int, cpm: float, eps: float, tl: list[float], ref: list[float],
+            load: list[float], v_supply: float
+            ) -> tuple[list[list[float]], list[int], list[float], list[float]]:
+    """The PD loop at every tick ``k = 0 .. n``: counts, PD law, delay, saturation, tick.
+
+    Parameters
+    ----------
+    kp, kd, dt, v_max : float
+        The controller's gains [V/m, V*s/m], period [s] and saturation [V].
+    delayed : bool
+        One sample of delay (``delay_samples == 1``) or none.
+    x : list of float
+        Initial state (already loaded into the ticker's buffer ``xb``).
+    tick, unpack, xb
+        The compiled ticker's ``tick(V, P)``, ``ffi.unpack`` and its state buffer.
+    ix : int
+        Index of the carriage position in the state.
+    cpm, eps : float
+        Encoder counts per metre and the floor's edge tolerance.
+    tl, ref, load : list of float
+        Tick times [s], reference [m] and load force [N] per tick.
+    v_supply : float
+        Bridge saturation [V].
+
+    Returns
+    -------
+    (states, counts, commanded, applied)
+        One entry per tick, as the general loop records them.
+    """
+    n = len(tl) - 1
+    nx = len(x)
+    floor = math.floor
+    states = [x]
+    cnt = [0] * (n + 1)
+    volt = [0.0] * (n + 1)
+    # the controller's saturation within the bridge's: the bridge never clips again
+    clip = v_max > v_supply
+    appl = [0.0] * (n + 1) if clip else volt
+    prev: float | None = None
+    pending = 0.0
+    vs = v_supply
+    for k in range(n + 1):
+        xp = x[ix]
+        if not -1e30 < xp < 1e30:
+            raise StageSimulationError(f"run_closed_loop: the state became non-finite at t = "
+                                       f"{tl[k]:.6g} s; raise substeps (dt/substeps must "
+                                       "resolve L/R)")
+        c = floor(xp * cpm + eps)
+        e = ref[k] - c / cpm
+        u = kp * e + kd * (0.0 if prev is None else (e - prev) / dt)
+        u = v_max if u > v_max else (-v_max if u < -v_max else u)
+        prev = e
+        if delayed:
+            v, pending = pending, u
+        else:
+            v = u
+        cnt[k] = c
+        volt[k] = v
+        if clip:
+            v = vs if v > vs else (-vs if v < -vs else v)
+            appl[k] = v
+        if k == n:
+            break
+        tick(v, load[k])
+        x = unpack(xb, nx)
+        states.append(x)
+    return states, cnt, volt, appl
