@@ -61,29 +61,31 @@ def pd_loop(kp: float, kd: float, dt: float, v_max: float, delayed: bool, x: lis
     prev: float | None = None
     pending = 0.0
     vs = v_supply
-    for k in range(n + 1):
-        xp = x[ix]
-        if not -1e30 < xp < 1e30:
-            raise StageSimulationError(f"run_closed_loop: the state became non-finite at t = "
-                                       f"{tl[k]:.6g} s; raise substeps (dt/substeps must "
-                                       "resolve L/R)")
-        c = floor(xp * cpm + eps)
-        e = ref[k] - c / cpm
-        u = kp * e + kd * (0.0 if prev is None else (e - prev) / dt)
-        u = v_max if u > v_max else (-v_max if u < -v_max else u)
-        prev = e
-        if delayed:
-            v, pending = pending, u
-        else:
-            v = u
-        cnt[k] = c
-        volt[k] = v
-        if clip:
-            v = vs if v > vs else (-vs if v < -vs else v)
-            appl[k] = v
-        if k == n:
-            break
-        tick(v, load[k])
-        x = unpack(xb, nx)
-        states.append(x)
+    k = 0
+    try:
+        for k in range(n + 1):
+            # floor() of a NaN / inf position raises: caught below (no per-tick finite test)
+            c = floor(x[ix] * cpm + eps)
+            e = ref[k] - c / cpm
+            u = kp * e + kd * (0.0 if prev is None else (e - prev) / dt)
+            u = v_max if u > v_max else (-v_max if u < -v_max else u)
+            prev = e
+            if delayed:
+                v, pending = pending, u
+            else:
+                v = u
+            cnt[k] = c
+            volt[k] = v
+            if clip:
+                v = vs if v > vs else (-vs if v < -vs else v)
+                appl[k] = v
+            if k == n:
+                break
+            tick(v, load[k])
+            x = unpack(xb, nx)
+            states.append(x)
+    except (ValueError, OverflowError):
+        raise StageSimulationError(f"run_closed_loop: the state became non-finite at t = "
+                                   f"{tl[k]:.6g} s; raise substeps (dt/substeps must "
+                                   "resolve L/R)") from None
     return states, cnt, volt, appl
