@@ -7,8 +7,8 @@ V s/rad`` and drew 30 A (712 W) from the 24 V supply at full speed. :class:`Phys
 states what this stage's hardware allows; :func:`stages.calibrate.calibrate` adds it to the
 fit as band targets (:meth:`PhysicalBound.targets`), so a set outside it is reported as a miss.
 
-The bound and its source
-------------------------
+The bound and its sources:
+
 * **Electrical input power at the +-24 V terminal velocity <= 2 x 15 W = 30 W**, i.e. a steady
   current of at most 1.25 A. The paper (Sec. 2) names a 15 W PMDC motor (MAXON 236662: a maxon
   A-max 32 with graphite brushes, 15 W assigned power rating, i.e. its maximum *continuous*
