@@ -180,7 +180,7 @@ def test_smooth_band_law_by_hand_and_as_an_expression() -> None:
         wp, wn = (1 + s) / 2, (1 - s) / 2
         hand = s * (wp * g(p, v) + wn * g(n, v)) + v * (wp * p.viscous + wn * n.viscous)
         got = law.smooth(v, v_reg)
-        assert isinstance(got, float) and got == pytest.approx(hand, rel=1e-12)
+        assert type(got) is float and got == pytest.approx(hand, rel=1e-12)   # not np.float64
     sym = sympy.Symbol("v", real=True)
     roles = {k: sympy.Float(x) for k, x in law.values().items()}
     f = sympy.lambdify(sym, law.smooth_expr(sym, roles, sympy.Float(v_reg)), "math")
