@@ -31,7 +31,7 @@ from _common import machine_meta  # noqa: E402
 from stages import Measurement  # noqa: E402
 from stages.supervisor import TwinSupervisor  # noqa: E402
 from stages.supervisor.benchmark import (ABRUPT, CATALOGUE, FaultResult,  # noqa: E402
-                                         draw_unit, fault_batch, fit_unit, nominal_runs,
+                                         draw_unit, fault_batch, fit_units, nominal_runs,
                                          summarize)
 
 
@@ -64,8 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     t_start = time.perf_counter()
     rng = np.random.default_rng(args.seed)
     units = [draw_unit(rng) for _ in range(args.units)]
-    cfgs = {(u, cur): fit_unit(p, seed=args.seed + u, has_current=cur)
-            for u, p in enumerate(units) for cur in (False, True)}
+    cfgs = fit_units(units, seed=args.seed)
     t_fit = time.perf_counter() - t_start
     results = []
     per = max(1, args.runs // args.units // 2)          # half the runs on each wall side

@@ -7,8 +7,9 @@ At each tick ``t_k = k dt``:
 2. the encoder counts of the carriage position are read (``floor(x * counts_per_metre)``) and
    passed through the encoder faults; the :class:`~stages.control.Measurement` carries them,
    the position they give, the time and (``measure_current=True``) the motor current;
-3. a supervisor, if given, sees the measurement, the reference and the voltage applied over the
-   interval that ended at ``t_k``; when its verdict asks for another mode, the controller is
+3. a supervisor, if given, sees the measurement, the reference and the voltage the bridge was
+   commanded to hold over the interval that ended at ``t_k`` (the command clipped at the supply:
+   a bridge fault is what the supervisor has to find, so it is not in it); when its verdict asks for another mode, the controller is
    switched bumplessly (:class:`~stages.control.ModeSwitch`; ``Mode.STOP`` is zero volts,
    latched);
 4. the controller computes its command; the bridge faults (supply sag, a failed direction, a
@@ -387,7 +388,7 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
     appl = [0.0] * (n + 1)
     mode = [Mode.STIFF] * (n + 1)
     c = 0
-    a = 0.0
+    a = a_cmd = a_sup = 0.0
     new = Measurement
     for k in range(n + 1):
         if k in changes:
@@ -404,7 +405,7 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
         c = ct if fcount is None else fcount(tk, ct, c if k else ct)
         meas = new(tk, c, c / cpm, x[icur] if measure_current else None)
         if sup_step is not None:
-            verdict, sup_state = sup_step(sup_state, tk, meas, ref[k], a)
+            verdict, sup_state = sup_step(sup_state, tk, meas, ref[k], a_sup)
             if verdict.events:
                 events.extend(verdict.events)
             if verdict.mode is not state.mode and verdict.mode in modes_ok:
@@ -414,9 +415,11 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
         cnt[k], volt[k] = c, v
         if switch is not None:
             mode[k] = state.mode
-        a = v if fvolt is None else fvolt(tk, v, vs)
+        a_cmd = vs if v > vs else (-vs if v < -vs else v)   # what the bridge is told
+        a = a_cmd if fvolt is None else fvolt(tk, v, vs)
         a = vs if a > vs else (-vs if a < -vs else a)
         appl[k] = a
+        a_sup = a_cmd
         if k == n:
             break
         if plain and tick is not None:         # the compiled ticker, inputs (V, P)

@@ -196,7 +196,10 @@ def test_supervisor_sees_the_voltage_applied_over_the_last_interval(stage) -> No
 
     r = run_closed_loop(stage, SINE, 0.1, PDController.stiff(), supervisor=Recorder(),
                         faults=SupplySag(volts=6.0, t_on=0.02))
-    assert seen[0] == 0.0 and np.array_equal(seen[1:], r.applied[:-1])
+    # the commanded voltage (clipped at the 24 V supply), not the sagged one: the sag is the
+    # fault the supervisor must find
+    assert seen[0] == 0.0 and np.array_equal(seen[1:], np.clip(r.voltage[:-1], -24.0, 24.0))
+    assert np.any(np.abs(r.applied[:-1] - seen[1:]) > 1.0)
 
 
 def test_stop_is_zero_volts_latched_even_with_one_controller(stage) -> None:  # type: ignore[no-untyped-def]

@@ -411,6 +411,9 @@ def run_loop(backend: Backend, controllers: Mapping[Any, Any],
                 while missed and missed[0][0] <= k - config.limits.overrun_window:
                     missed_sum -= missed.popleft()[1]
                 t = deadline - t0
+                # the voltage the drive held over the tick that ends now (the Supervisor
+                # protocol's ``applied``; ``applied`` below becomes this tick's new command)
+                held = applied
                 trig: Trigger | None = None
                 detail = ""
                 command = 0.0
@@ -478,7 +481,7 @@ def run_loop(backend: Backend, controllers: Mapping[Any, Any],
                                     sstate, tj, Measurement(tj, cj, cj / cpm, current), rj, v_l)
                                 events.extend(vj.events)
                         verdict, sstate = supervisor.step(
-                            sstate, t, Measurement(t, counts, position, current), r, applied)
+                            sstate, t, Measurement(t, counts, position, current), r, held)
                         sup_last = (k, counts, applied)
                         if verdict.events:
                             events.extend(verdict.events)

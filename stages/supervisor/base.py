@@ -100,5 +100,10 @@ class Supervisor(Protocol):
 
     def step(self, state: Any, t: float, measurement: Measurement, reference: float,
              applied: float) -> tuple[Verdict, Any]:
-        """One tick: the verdict and the new state."""
+        """One tick: the verdict and the new state.
+
+        ``applied`` is the voltage [V] the drive was commanded to hold over the tick that
+        ended at ``t`` (set at the previous tick, clipped at the supply). A bridge fault (a
+        supply sag, a failed direction) is not in it: finding one is the supervisor's job.
+        """
         ...

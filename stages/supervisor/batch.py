@@ -19,7 +19,7 @@ Examples
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -37,13 +37,20 @@ class BatchSupervisor:
     Parameters
     ----------
     config : SupervisorConfig
+    recorder : object, optional
+        Used instead of the configuration's classifier (``predict(ns, features, decide, has_i,
+        t_det, table)``): the training-data collection of :mod:`.learn`.
     """
 
     config: SupervisorConfig
+    recorder: Any = None
     _k: KConfig = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "_k", self.config.kernel())
+        k = self.config.kernel()
+        if self.recorder is not None:
+            k = replace(k, classifier=self.recorder)
+        object.__setattr__(self, "_k", k)
 
     def init(self, *, x0: Any, c0: Any) -> KState:
         """States at rest at positions ``x0`` [m] with counts ``c0`` (arrays of length N)."""

@@ -34,7 +34,7 @@ from .kernel import FAULT_CODES
 from .logio import SupervisorLog
 
 __all__ = ["CATALOGUE", "ABRUPT", "EXPECTED", "draw_unit", "trajectories", "fit_unit", "summarize",
-           "fault_runs", "fault_batch", "nominal_runs", "FaultResult"]
+           "fit_units", "fault_specs", "fault_runs", "fault_batch", "nominal_runs", "FaultResult"]
 
 #: fault kind -> (sizes small, medium, large); walls are given as stiffness [N/m]
 CATALOGUE: dict[str, tuple[float, float, float]] = {
@@ -122,21 +122,41 @@ def _trapezoids(rng: np.random.Generator, t: np.ndarray) -> np.ndarray:
     return x
 
 
-def fit_unit(unit: StageParams, seconds: float = 30.0, seed: int = 0,
-             has_current: bool = False) -> SupervisorConfig:
-    """The supervisor fitted on ``seconds`` of the unit's nominal running (mixed references)."""
+def _fit_reference(seed: int, seconds: float) -> np.ndarray:
     rng = np.random.default_rng(seed)
     n = int(seconds / 1e-3)
     third = n // 3
     parts = trajectories(rng, 3, third)
     p1 = parts[1] - parts[1][0] + parts[0][-1]                # continuous joins
     p2 = parts[2] - parts[2][0] + p1[-1]
-    ref = np.concatenate([parts[0], p1, p2])[None, :]
-    out = simulate_batch([unit], ref, seed=seed)
-    log = SupervisorLog(out.t, out.voltage[0], out.counts[0], ref[0],
-                        out.current[0] + 0.01 * rng.standard_normal(out.t.size)
-                        if has_current else None, name="fit")
-    return fit_supervisor([log])
+    return np.concatenate([parts[0], p1, p2])
+
+
+def fit_unit(unit: StageParams, seconds: float = 30.0, seed: int = 0,
+             has_current: bool = False) -> SupervisorConfig:
+    """The supervisor fitted on ``seconds`` of the unit's nominal running (mixed references)."""
+    return fit_units([unit], seconds, seed=seed, sensing=(has_current,), offset=False)[
+        (0, has_current)]
+
+
+def fit_units(units: Sequence[StageParams], seconds: float = 30.0, seed: int = 0,
+              sensing: Sequence[bool] = (False, True), offset: bool = True
+              ) -> dict[tuple[int, bool], SupervisorConfig]:
+    """Supervisors of several units fitted on their nominal running, simulated in one batch:
+    ``{(unit index, current sensing): config}`` (unit ``u`` runs the reference of seed
+    ``seed + u`` when ``offset``; the same run serves both sensings)."""
+    refs = np.stack([_fit_reference(seed + (u if offset else 0), seconds)
+                     for u in range(len(units))])
+    out = simulate_batch(list(units), refs, seed=seed)
+    cfgs = {}
+    for u in range(len(units)):
+        rng = np.random.default_rng(seed + u)
+        noise = 0.01 * rng.standard_normal(out.t.size)
+        for cur in sensing:
+            log = SupervisorLog(out.t, out.voltage[u], out.counts[u], refs[u],
+                                out.current[u] + noise if cur else None, name="fit")
+            cfgs[(u, cur)] = fit_supervisor([log])
+    return cfgs
 
 
 @dataclass(frozen=True)
@@ -174,28 +194,9 @@ def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[
     batch (walls block the motion towards ``side``, drawn at random when ``None``)."""
     rng = np.random.default_rng(seed)
     n = int(round(duration / 1e-3))
-    N = runs * len(cases)
-    ref = trajectories(rng, N, n)
-    t = np.arange(n) * 1e-3
-    vel = np.gradient(ref, axis=1) / 1e-3
     side = int(rng.choice([-1, 1])) if side is None else side
-    faults: list[FaultSpec] = []
-    for j, (kind, si) in enumerate(cases):
-        size = CATALOGUE[kind][si]
-        for r in range(j * runs, (j + 1) * runs):
-            if kind.startswith("wall"):
-                ok = np.flatnonzero((t > 0.8) & (t < duration - 1.0)
-                                    & (np.sign(vel[r]) == side) & (np.abs(vel[r]) > 2e-4))
-                t_on = float(t[rng.choice(ok)]) if ok.size else 1.5
-            else:
-                t_on = float(rng.uniform(0.8, duration - 1.2 if kind != "friction" else 0.9))
-            sz = size
-            if kind == "load":
-                sz = size * rng.choice([-1.0, 1.0])
-            if kind == "driver":
-                sz = float(rng.choice([-1.0, 1.0]))
-            spec_kind = {"wall_hard": "wall", "wall_soft": "wall"}.get(kind, kind)
-            faults.append(FaultSpec(spec_kind, round(t_on, 3), sz, gap=2e-6))
+    ref, faults = fault_specs(rng, cases, runs, duration, side)
+    N = len(faults)
     out = simulate_batch([unit] * N, ref, faults=faults, side=side,
                          supervisor=BatchSupervisor(cfg), closed_loop=True,
                          has_current=has_current, seed=seed,
@@ -235,6 +236,35 @@ def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[
                 adapt[i] = _adapt_error(cfg, unit, ex, r, k0)
         results.append(FaultResult(kind, si, has_current, delay, early, klass, peak, sat, adapt))
     return results
+
+
+def fault_specs(rng: np.random.Generator, cases: Sequence[tuple[str, int]], runs: int,
+                duration: float, side: int) -> tuple[np.ndarray, list[FaultSpec]]:
+    """References and faults of ``runs`` runs of each case (walls where the carriage moves
+    towards ``side``; other faults at uniform onsets)."""
+    n = int(round(duration / 1e-3))
+    N = runs * len(cases)
+    ref = trajectories(rng, N, n)
+    t = np.arange(n) * 1e-3
+    vel = np.gradient(ref, axis=1) / 1e-3
+    faults: list[FaultSpec] = []
+    for j, (kind, si) in enumerate(cases):
+        size = CATALOGUE[kind][si]
+        for r in range(j * runs, (j + 1) * runs):
+            if kind.startswith("wall"):
+                ok = np.flatnonzero((t > 0.8) & (t < duration - 1.0)
+                                    & (np.sign(vel[r]) == side) & (np.abs(vel[r]) > 2e-4))
+                t_on = float(t[rng.choice(ok)]) if ok.size else 1.5
+            else:
+                t_on = float(rng.uniform(0.8, duration - 1.2 if kind != "friction" else 0.9))
+            sz = size
+            if kind == "load":
+                sz = size * rng.choice([-1.0, 1.0])
+            if kind == "driver":
+                sz = float(rng.choice([-1.0, 1.0]))
+            spec_kind = {"wall_hard": "wall", "wall_soft": "wall"}.get(kind, kind)
+            faults.append(FaultSpec(spec_kind, round(t_on, 3), sz, gap=2e-6))
+    return ref, faults
 
 
 def _adapt_error(cfg: SupervisorConfig, unit: StageParams, ex: dict[str, Any], r: int,

@@ -31,6 +31,7 @@ from typing import Any, Mapping
 from ..errors import StageError, StageParameterError
 from ..params import StageParams
 from .kernel import KConfig
+from .learn import Forests
 from .twin import TwinModel, observer_gains
 
 __all__ = ["SupervisorConfig", "SupervisorFileError", "save_supervisor", "load_supervisor",
@@ -73,11 +74,13 @@ class SupervisorConfig:
     enc_jump : float
         Largest plausible second difference of the counts [counts].
     stuck_ticks, stuck_volts : float
-        Counts frozen this many ticks while more than ``stuck_volts`` [V] are applied: stuck.
+        Counts frozen this many ticks while the applied voltage changed by more than
+        ``stuck_volts`` [V]: stuck (fitted above the largest such change in nominal running).
     iso_ticks : float
         Length of the isolation window [ticks].
     clear_z, clear_ticks : float
-        Hysteresis of the clearing: ``|z| < clear_z`` for ``clear_ticks``.
+        Hysteresis of the clearing: every CUSUM (capped at its threshold while a fault lasts)
+        below ``clear_z`` [sigma] for ``clear_ticks``.
     freeze_z : float
         Adaptation frozen while ``|z| >= freeze_z``.
     rls_lambda, rls_lambda_fault : float
@@ -92,6 +95,13 @@ class SupervisorConfig:
         Speed below which the carriage counts as stopped [m/s].
     arl0 : float
         Mean time between false alarms the thresholds were designed for [s].
+    settle_ticks : float
+        Start-up hold-off [ticks]: the residual CUSUMs are held at zero while the observer
+        converges from its first reading (the encoder tests run from the first tick).
+    classifier : Forests or None
+        The learned isolation (:mod:`stages.supervisor.learn`: decision forests on the window's
+        features, trained on simulated faults); ``None``: the signature table of
+        :mod:`stages.supervisor.isolation`.
     fitted : bool
         Whether the numbers come from :func:`~stages.supervisor.fitting.fit_supervisor`.
     notes : mapping
@@ -110,8 +120,8 @@ class SupervisorConfig:
     cusum_h_i: float = 30.0
     enc_jump: float = 40.0
     stuck_ticks: float = 25.0
-    stuck_volts: float = 8.0
-    iso_ticks: float = 40.0
+    stuck_volts: float = 2.0
+    iso_ticks: float = 60.0
     clear_z: float = 2.0
     clear_ticks: float = 200.0
     freeze_z: float = 2.5
@@ -122,10 +132,15 @@ class SupervisorConfig:
     k_wall: float = 1.5e6
     v_stop: float = 3e-4
     arl0: float = 3.6e6
+    settle_ticks: float = 500.0
+    classifier: Forests | None = field(default=None, compare=False)
     fitted: bool = False
     notes: Mapping[str, Any] = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
+        if self.classifier is not None and not isinstance(self.classifier, Forests):
+            raise StageParameterError(f"SupervisorConfig: classifier must be a Forests or None, "
+                                      f"got {type(self.classifier).__name__}")
         if not isinstance(self.twin, TwinModel):
             raise StageParameterError(f"SupervisorConfig: twin must be a TwinModel, got "
                                       f"{type(self.twin).__name__}")
@@ -138,6 +153,10 @@ class SupervisorConfig:
                 raise StageParameterError(f"supervisor {name} = {v} [{unit}] has the wrong sign: "
                                           f"it must be > 0 (a threshold or scale); refit with "
                                           f"'stage-twin supervisor fit' or give a positive value")
+        st = self.settle_ticks
+        if isinstance(st, bool) or not isinstance(st, (int, float)) or not 0 <= st < 1e9:
+            raise StageParameterError(f"supervisor settle_ticks must be a number of ticks >= 0, "
+                                      f"got {st!r}")
         for name in ("rls_lambda", "rls_lambda_fault"):
             v = getattr(self, name)
             if not 0 < v <= 1:
@@ -167,14 +186,15 @@ class SupervisorConfig:
             iso_ticks=self.iso_ticks, clear_z=self.clear_z, clear_ticks=self.clear_ticks,
             freeze_z=self.freeze_z, rls_lambda=self.rls_lambda,
             rls_lambda_fault=self.rls_lambda_fault, rls_p0=self.rls_p0,
-            soft_force=self.soft_force, k_wall=self.k_wall, v_stop=self.v_stop)
+            soft_force=self.soft_force, k_wall=self.k_wall, v_stop=self.v_stop,
+            settle_ticks=float(self.settle_ticks), classifier=self.classifier)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON data."""
         out: dict[str, Any] = {"format": FORMAT}
         for f in fields(self):
             v = getattr(self, f.name)
-            out[f.name] = v.to_dict() if isinstance(v, TwinModel) else (
+            out[f.name] = v.to_dict() if isinstance(v, (TwinModel, Forests)) else (
                 dict(v) if f.name == "notes" else v)
         return out
 
@@ -191,6 +211,8 @@ class SupervisorConfig:
         if "twin" not in d:
             raise SupervisorFileError(f"{where}: the field 'twin' is missing")
         kw = {k: v for k, v in d.items() if k in known and k != "twin"}
+        if kw.get("classifier") is not None:
+            kw["classifier"] = Forests.from_dict(kw["classifier"], where)
         return cls(TwinModel.from_dict(d["twin"]), **kw)
 
     def require_fitted(self, what: str) -> None:

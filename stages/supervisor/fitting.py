@@ -46,6 +46,7 @@ from scipy.signal import lfilter, savgol_filter
 
 from ..errors import StageSignalError
 from ..params import CALIBRATED, StageParams
+from .learn import shipped_forests
 from .config import SupervisorConfig
 from .logio import SupervisorLog
 from .replay import check_rate, trace
@@ -119,8 +120,8 @@ def _derivatives(log: SupervisorLog, cpm: float, win: int, tau_e: float
 
 
 def fit_supervisor(logs: Sequence[SupervisorLog], *, params: StageParams = CALIBRATED,
-                   arl0: float = 3.6e6, fit_twin: bool = True, **overrides: Any
-                   ) -> SupervisorConfig:
+                   arl0: float = 3.6e6, fit_twin: bool = True, isolation: str = "learned",
+                   **overrides: Any) -> SupervisorConfig:
     """Fit a supervisor to a unit from its nominal closed-loop logs.
 
     Parameters
@@ -134,6 +135,11 @@ def fit_supervisor(logs: Sequence[SupervisorLog], *, params: StageParams = CALIB
         Target mean time between false alarms [s] (default 1000 h).
     fit_twin : bool
         Fit the twin's force balance to the logs (otherwise keep ``params``' values).
+    isolation : {"learned", "table"}
+        ``"learned"``: the decision forests shipped with the package
+        (:func:`~stages.supervisor.learn.shipped_forests`, trained on simulated faults; the
+        signature table when none is shipped); ``"table"``: the signature table of
+        :mod:`stages.supervisor.isolation`.
     **overrides
         Fixed :class:`SupervisorConfig` fields (e.g. ``bandwidth=300.0``).
 
@@ -151,6 +157,9 @@ def fit_supervisor(logs: Sequence[SupervisorLog], *, params: StageParams = CALIB
         raise StageSignalError("fit_supervisor: no logs; give about one minute of nominal "
                                "closed-loop logs of the unit (stage-twin supervisor fit "
                                "NOMINAL.csv...)")
+    if isolation not in ("learned", "table"):
+        raise StageSignalError(f"fit_supervisor: isolation must be 'learned' or 'table', got "
+                               f"{isolation!r}")
     if not (isinstance(arl0, (int, float)) and arl0 > 0):
         raise StageSignalError(f"fit_supervisor: arl0 must be a positive time [s], got {arl0!r}")
     base = SupervisorConfig.from_params(params, **overrides)
@@ -215,5 +224,25 @@ def fit_supervisor(logs: Sequence[SupervisorLog], *, params: StageParams = CALIB
     ddc = np.concatenate([np.abs(np.diff(log.counts, 2)) for log in logs])
     jump = max(20.0, 3.0 * float(np.max(ddc)))
     notes["largest_count_second_difference"] = float(np.max(ddc))
+    dv = max(_frozen_voltage_change(log, int(base.stuck_ticks)) for log in logs)
+    notes["largest_voltage_change_while_frozen_V"] = dv
+    stuck_v = overrides.get("stuck_volts", max(1.5, 1.5 * dv))
+    clf = shipped_forests() if isolation == "learned" else None
+    notes["isolation"] = "learned" if clf is not None else "table"
     return cfg.replace(cusum_h=h, cusum_h_i=h_i if has_i else base.cusum_h_i, enc_jump=jump,
-                       notes=notes)
+                       stuck_volts=stuck_v, classifier=clf, notes=notes)
+
+
+def _frozen_voltage_change(log: SupervisorLog, ticks: int) -> float:
+    """Largest change of the applied voltage [V] over a stretch of at least ``ticks`` ticks
+    of unchanged counts (the stuck-counter test must stay above it)."""
+    c = log.counts
+    V = np.concatenate([[0.0], log.voltage[:-1]])     # applied over the tick ending at row k
+    best, start = 0.0, 0
+    for k in range(1, c.size + 1):
+        if k == c.size or c[k] != c[k - 1]:
+            if k - start > ticks:
+                seg = V[start:k]
+                best = max(best, float(np.max(np.abs(seg[ticks:] - seg[0]))))
+            start = k
+    return best

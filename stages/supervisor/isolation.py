@@ -38,7 +38,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["classify"]
+__all__ = ["classify", "window_features", "FEATURES"]
 
 
 def classify(ns: Any, cfg: Any, n: Any, s_v: Any, s_vv: Any, s_d: Any, s_dd: Any, s_dv: Any,
@@ -83,3 +83,43 @@ def classify(ns: Any, cfg: Any, n: Any, s_v: Any, s_vv: Any, s_d: Any, s_dd: Any
     code = ns.where(driver, 6.0, code)
     code = ns.where(ns.lor(enc > 0.0, ns.lnot(ok)), 4.0, code)
     return code
+
+
+#: names of :func:`window_features` (the learned classifier's inputs), in order
+FEATURES = ("d_mean", "d_end", "d_mid", "d_rise", "drive_mean", "drive_end", "drive_mid",
+            "drive_abs", "beta", "r2", "intercept", "travel_half", "travel", "v_end", "v_det",
+            "d_per_v", "frozen_share", "jump_max", "rho_i", "zi_mean")
+
+
+def _clip(ns: Any, a: Any, lim: float) -> Any:
+    return ns.maximum(ns.minimum(a, lim), -lim)
+
+
+def window_features(ns: Any, cfg: Any, n: Any, s_v: Any, s_vv: Any, s_d: Any, s_dd: Any,
+                    s_dv: Any, s_ri: Any, s_ii: Any, s_st: Any, s_av: Any, s_w: Any, s_ww: Any,
+                    s_dw: Any, s_zi: Any, jmax: Any, dir0: Any, x_mid: Any, d_mid: Any,
+                    g_mid: Any, x_det: Any, v_det: Any, drive: Any, xh: Any, dh: Any, vh: Any,
+                    has_i: bool) -> tuple[Any, ...]:
+    """The isolation window as :data:`FEATURES` (dimensionless, in the direction of motion at
+    detection ``dir0``; forces over the twin's mean breakaway level, velocities in mm/s,
+    travels in counts): what the learned classifier of :mod:`.learn` reads."""
+    tw = cfg.twin
+    fs = 0.25 * (tw.Fc_pos + tw.dS_pos + tw.Fc_neg + tw.dS_neg)
+    nn = ns.maximum(n, 1.0)
+    mv, md, mw = s_v / nn, s_d / nn, s_w / nn
+    var_v = ns.maximum(s_vv / nn - mv * mv, 0.0)
+    var_d = ns.maximum(s_dd / nn - md * md, 0.0)
+    var_w = ns.maximum(s_ww / nn - mw * mw, 0.0)
+    cov = s_dv / nn - md * mv
+    beta = cov / (var_v + 1e-9)
+    r2 = cov * cov / (var_v * var_d + 1e-9)
+    cpm = tw.counts_per_metre
+    rho = s_ri / (s_ii + 1e-12) if has_i else 0.0 * dh
+    zi = s_zi / nn if has_i else 0.0 * dh
+    return (md * dir0 / fs, dh * dir0 / fs, d_mid * dir0 / fs, (dh - d_mid) * dir0 / fs,
+            mv * dir0 / fs, drive * dir0 / fs, g_mid * dir0 / fs, s_av / nn / fs,
+            _clip(ns, beta, 10.0), r2, (md - beta * mv) * dir0 / fs,
+            _clip(ns, (xh - x_mid) * dir0 * cpm, 1e5), _clip(ns, (xh - x_det) * dir0 * cpm, 1e5),
+            vh * dir0 * 1e3, v_det * dir0 * 1e3,
+            _clip(ns, (s_dw / nn - md * mw) / (var_w + 1e-12) * 1e-3 / fs, 1e3),
+            s_st / nn, ns.minimum(jmax, 1e3), _clip(ns, rho, 10.0), _clip(ns, zi, 1e3))

@@ -10,16 +10,20 @@ What happens in one tick (every symbol of the state is a field of :class:`KState
 
 1. encoder plausibility: the second difference of the counts ``|c_k - 2 c_{k-1} + c_{k-2}|``
    against the largest the carriage's inertia allows (``enc_jump``); counts frozen for
-   ``stuck_ticks`` while more than ``stuck_volts`` are applied; a non-finite reading;
+   ``stuck_ticks`` while the applied voltage changed by more than ``stuck_volts`` (a carriage
+   pressed on a wall moves with the drive force: the wall compresses); a non-finite reading;
 2. the disturbance observer (twin (T1) of :mod:`.twin` plus the adapted friction offset): predict
    ``x, v`` over the tick with the applied voltage, correct ``x, v, d`` with the innovation (an
    implausible reading is not used for the correction);
 3. the normalised residual ``z = d / sigma(v)`` into a two-sided CUSUM; with current sensing the
-   electrical residual ``i - (V/R - Kb N v / R)`` into a second CUSUM;
+   electrical residual ``i - (V/R - Kb N v / R)`` into a second CUSUM; both held at zero for the
+   first ``settle_ticks`` after start-up, while the observer converges (the encoder tests run
+   from the first tick);
 4. a detection opens an isolation window of ``iso_ticks``, at the end of which the signature
    table (:mod:`.isolation`) names the fault; the requested mode follows (obstruction: soft,
-   encoder or driver fault: stop, latched; otherwise stiff; back to stiff once the residual
-   has stayed in its band for ``clear_ticks``);
+   encoder or driver fault: stop, latched; otherwise stiff; back to stiff once the CUSUMs,
+   capped at their threshold while the fault lasts, have stayed below ``clear_z`` for
+   ``clear_ticks``);
 5. the friction offsets are adapted by recursive least squares when no abrupt fault is active
    (or after the fault was isolated as a friction or load change).
 """
@@ -32,7 +36,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .isolation import classify
+from .isolation import classify, window_features
 from .twin import TwinModel
 
 __all__ = ["KConfig", "KState", "tick", "initial_state", "SCALAR", "VECTOR", "FAULT_CODES",
@@ -146,6 +150,8 @@ class KConfig:
     soft_force: float
     k_wall: float
     v_stop: float
+    settle_ticks: float = 0.0  # start-up hold-off: no residual detection before this tick
+    classifier: Any = None     # a learned classifier (``.learn.Forests``) or None: the table
 
 
 class KState(NamedTuple):
@@ -191,6 +197,17 @@ class KState(NamedTuple):
     z: Any         # last normalised residual
     zi: Any        # last normalised electrical residual
     n_det: Any     # detections so far
+    s_st: Any = 0.0    # window: ticks with unchanged counts
+    s_av: Any = 0.0    # window: sum of |G V| [N]
+    s_w: Any = 0.0     # window: sums of the observer velocity, its square, times d
+    s_ww: Any = 0.0
+    s_dw: Any = 0.0
+    s_zi: Any = 0.0    # window: sum of the normalised electrical residual
+    jmax: Any = 0.0    # window: largest |second difference| / enc_jump
+    x_det: Any = 0.0   # position [m] and velocity [m/s] at detection
+    v_det: Any = 0.0
+    v_frz: Any = 0.0   # applied voltage when the counts last changed [V]
+    n_tick: Any = 0.0  # ticks since init (the start-up hold-off)
 
 
 def initial_state(cfg: KConfig, x0: Any, c0: Any, zeros: Any) -> KState:
@@ -200,7 +217,7 @@ def initial_state(cfg: KConfig, x0: Any, c0: Any, zeros: Any) -> KState:
     p0 = cfg.rls_p0
     return KState(x0 + z, z, z, z, z, z, z, p0 + z, z, p0 * 1e-6 + z, p0 + z, z, p0 * 1e-6 + z,
                   z, z, z, z, c0 + z, c0 + z, z, z, z, -1.0 + z, z, z, z, z, z, z, z, z, z,
-                  1.0 + z, z, z, z, z, z, z, z)
+                  1.0 + z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, x0 + z, z, z, z)
 
 
 def _rls(ns: Any, on: Any, phi1: Any, phi2: Any, err: Any, a: Any, b: Any, p11: Any, p12: Any,
@@ -249,8 +266,12 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     cc = ns.where(ok, c, S.c1)
     ddc = cc - 2.0 * S.c1 + S.c2
     jump = ns.abs(ddc) > cfg.enc_jump
-    stuck = ns.where(cc == S.c1, S.stuck + 1.0, 0.0)
-    frozen = ns.land(stuck >= cfg.stuck_ticks, ns.abs(V) > cfg.stuck_volts)
+    same = cc == S.c1
+    stuck = ns.where(same, S.stuck + 1.0, 0.0)
+    v_frz = ns.where(same, S.v_frz, V)
+    # frozen while the drive changed: a wall would move with it (compression), a stuck
+    # counter does not
+    frozen = ns.land(stuck >= cfg.stuck_ticks, ns.abs(V - v_frz) > cfg.stuck_volts)
     # ---- 2. observer (predict with the twin + adapted friction, correct with the innovation)
     vh = S.vh
     s = ns.tanh(vh / tw.v_reg)
@@ -274,13 +295,16 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     z = dh / sig
     gp = ns.maximum(S.gp + z - cfg.cusum_k, 0.0)
     gn = ns.maximum(S.gn - z - cfg.cusum_k, 0.0)
+    settling = S.n_tick < cfg.settle_ticks          # start-up: the observer converges
+    gp = ns.where(settling, 0.0, gp)
+    gn = ns.where(settling, 0.0, gn)
     det = ns.lor(gp > cfg.cusum_h, gn > cfg.cusum_h)
     if has_i:
         ipred = tw.i_per_volt * V - tw.i_per_velocity * vh
         ri = ns.where(ok, i, ipred) - ipred
         zi = ri / cfg.sigma_i
-        gip = ns.maximum(S.gip + zi - cfg.cusum_k, 0.0)
-        gin = ns.maximum(S.gin - zi - cfg.cusum_k, 0.0)
+        gip = ns.where(settling, 0.0, ns.maximum(S.gip + zi - cfg.cusum_k, 0.0))
+        gin = ns.where(settling, 0.0, ns.maximum(S.gin - zi - cfg.cusum_k, 0.0))
         det = ns.lor(det, ns.lor(gip > cfg.cusum_h_i, gin > cfg.cusum_h_i))
         iv = tw.i_per_volt * V
     else:
@@ -301,24 +325,58 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     s_dv = ns.where(keep, S.s_dv, 0.0) + w * dh * drive
     s_ri = ns.where(keep, S.s_ri, 0.0) + w * ri * iv
     s_ii = ns.where(keep, S.s_ii, 0.0) + w * iv * iv
-    enc = ns.where(new, ns.where(enc_now, 1.0, 0.0),
-                   ns.where(ns.land(pending, enc_now), 1.0, S.enc))
+    s_st = ns.where(keep, S.s_st, 0.0) + w * ns.where(stuck > 0.0, 1.0, 0.0)
+    s_av = ns.where(keep, S.s_av, 0.0) + w * ns.abs(drive)
+    s_w = ns.where(keep, S.s_w, 0.0) + w * vh
+    s_ww = ns.where(keep, S.s_ww, 0.0) + w * vh * vh
+    s_dw = ns.where(keep, S.s_dw, 0.0) + w * dh * vh
+    s_zi = ns.where(keep, S.s_zi, 0.0) + w * zi
+    jm = ns.where(use, ns.abs(ddc) / cfg.enc_jump, 0.0)
+    jmax = ns.where(new, jm, ns.where(pending, ns.maximum(S.jmax, jm), S.jmax))
+    x_det = ns.where(new, xh, S.x_det)
+    v_det = ns.where(new, S.vh, S.v_det)
+    # a jump or a non-finite reading decides at once; frozen counts while the drive changes
+    # are also what a dead bridge direction does (the carriage stops), so with a learned
+    # classifier they are one of its features, not a verdict
+    enc_ev = enc_now if cfg.classifier is None else ns.lor(jump, ns.lnot(ok))
+    enc = ns.where(new, ns.where(enc_ev, 1.0, 0.0),
+                   ns.where(ns.land(pending, enc_ev), 1.0, S.enc))
     half = n_iso == math.floor(cfg.iso_ticks / 2)
     x_mid = ns.where(ns.land(pending, half), xh, S.x_mid)
     d_mid = ns.where(ns.land(pending, half), dh, S.d_mid)
     g_mid = ns.where(ns.land(pending, half), drive, S.g_mid)
     decide = ns.land(pending, n_iso >= cfg.iso_ticks)
     decide = ns.lor(decide, ns.land(pending, enc > 0.0))
-    cls = classify(ns, cfg, n_iso, s_v, s_vv, s_d, s_dd, s_dv, s_ri, s_ii, has_i, enc, dir0,
-                   x_mid, d_mid, g_mid, drive, xh, dh, vh, ok) if ns.any(decide) else 0.0
+    if ns.any(decide):
+        cls = classify(ns, cfg, n_iso, s_v, s_vv, s_d, s_dd, s_dv, s_ri, s_ii, has_i, enc, dir0,
+                       x_mid, d_mid, g_mid, drive, xh, dh, vh, ok)
+        if cfg.classifier is not None:
+            feats = window_features(ns, cfg, n_iso, s_v, s_vv, s_d, s_dd, s_dv, s_ri, s_ii,
+                                    s_st, s_av, s_w, s_ww, s_dw, s_zi, jmax, dir0, x_mid, d_mid,
+                                    g_mid, x_det, v_det, drive, xh, dh, vh, has_i)
+            learned = cfg.classifier.predict(ns, feats, decide, has_i, S.t_det, cls)
+            cls = ns.where(ns.lor(enc > 0.0, ns.lnot(ok)), cls, learned)
+    else:
+        cls = 0.0
     fault = ns.where(new, PENDING, S.fault)
     fault = ns.where(decide, cls, fault)
     t_det = ns.where(new, t, S.t_det)
     # clearing (hysteresis): back inside the band for clear_ticks; STOP faults latch
     settled = fault > 0.0
     settled = ns.land(settled, fault != PENDING)
+    late_enc = ns.land(ns.land(settled, enc_now), ns.land(fault != 4.0, fault != 6.0))
+    fault = ns.where(late_enc, 4.0, fault)
     latch = ns.lor(fault == 4.0, fault == 6.0)
-    inband = ns.land(ns.abs(z) < cfg.clear_z, ns.abs(zi) < cfg.clear_z)
+    # while a fault is settled the CUSUMs are capped at their threshold, so that they fall
+    # back within a few ticks once the fault has gone; the fault clears when they have stayed
+    # below clear_z for clear_ticks (isolated residual spikes do not accumulate in a CUSUM)
+    gp = ns.where(settled, ns.minimum(gp, cfg.cusum_h), gp)
+    gn = ns.where(settled, ns.minimum(gn, cfg.cusum_h), gn)
+    inband = ns.land(gp < cfg.clear_z, gn < cfg.clear_z)
+    if has_i:
+        gip = ns.where(settled, ns.minimum(gip, cfg.cusum_h_i), gip)
+        gin = ns.where(settled, ns.minimum(gin, cfg.cusum_h_i), gin)
+        inband = ns.land(inband, ns.land(gip < cfg.clear_z, gin < cfg.clear_z))
     n_clear = ns.where(ns.land(settled, inband), S.n_clear + 1.0, 0.0)
     clear = ns.land(ns.land(settled, ns.lnot(latch)), n_clear >= cfg.clear_ticks)
     fault = ns.where(clear, 0.0, fault)
@@ -332,6 +390,7 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     mode = ns.where(soft_now, 1.0, S.mode)
     mode = ns.where(decide, ns.where(cls == 1.0, 1.0, ns.where(latch, 2.0, 0.0)), mode)
     mode = ns.where(clear, 0.0, mode)
+    mode = ns.where(late_enc, 2.0, mode)
     mode = ns.where(S.mode == 2.0, 2.0, mode)
     # ---- 5. adaptation of the friction offsets (frozen while an abrupt fault is active)
     learn_fault = ns.lor(fault == 2.0, fault == 3.0)
@@ -354,4 +413,5 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     return KState(xh, vh, dh, ap, bp, an, bn, p11p, p12p, p22p, p11n, p12n, p22n, gp, gn, gip,
                   gin, cc, S.c1, stuck, fault, mode, t_det, n_iso, enc, s_v, s_vv, s_d, s_dd,
                   s_dv, s_ri, s_ii, dir0, x_mid, d_mid, g_mid, n_clear, z, zi,
-                  S.n_det + ns.where(new, 1.0, 0.0))
+                  S.n_det + ns.where(new, 1.0, 0.0), s_st, s_av, s_w, s_ww, s_dw, s_zi, jmax,
+                  x_det, v_det, v_frz, S.n_tick + 1.0)
