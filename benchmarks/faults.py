@@ -154,13 +154,14 @@ def _plots(out: Path, table: dict) -> None:  # type: ignore[type-arg]
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     out.mkdir(parents=True, exist_ok=True)
-    keys = [k for k in table if not k.endswith("+i")]
+    keys = [k for k in table if not k.endswith("+i")]          # without current sensing
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     x = np.arange(len(keys))
     ax[0].bar(x, [table[k]["p95_ms"] for k in keys], label="p95")
     ax[0].bar(x, [table[k]["p50_ms"] for k in keys], label="p50")
     ax[0].set_ylabel("detection delay [ms]")
     ax[0].set_yscale("log")
+    ax[0].set_ylim(bottom=0.5)                   # encoder faults: 0 ms (decided at once)
     ax[0].legend()
     ax[1].bar(x, [table[k]["isolated_ok"] * 100 for k in keys])
     ax[1].set_ylabel("isolated correctly [%]")
