@@ -31,7 +31,7 @@ from _common import machine_meta  # noqa: E402
 from stages import Measurement  # noqa: E402
 from stages.supervisor import TwinSupervisor  # noqa: E402
 from stages.supervisor.benchmark import (ABRUPT, CATALOGUE, FaultResult,  # noqa: E402
-                                         draw_unit, fault_batch, fit_unit, nominal_runs,
+                                         draw_unit, fault_batch, fit_units, nominal_runs,
                                          summarize)
 
 
@@ -64,8 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     t_start = time.perf_counter()
     rng = np.random.default_rng(args.seed)
     units = [draw_unit(rng) for _ in range(args.units)]
-    cfgs = {(u, cur): fit_unit(p, seed=args.seed + u, has_current=cur)
-            for u, p in enumerate(units) for cur in (False, True)}
+    cfgs = fit_units(units, seed=args.seed)
     t_fit = time.perf_counter() - t_start
     results = []
     per = max(1, args.runs // args.units // 2)          # half the runs on each wall side
@@ -155,13 +154,14 @@ def _plots(out: Path, table: dict) -> None:  # type: ignore[type-arg]
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     out.mkdir(parents=True, exist_ok=True)
-    keys = [k for k in table if not k.endswith("+i")]
+    keys = [k for k in table if not k.endswith("+i")]          # without current sensing
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     x = np.arange(len(keys))
     ax[0].bar(x, [table[k]["p95_ms"] for k in keys], label="p95")
     ax[0].bar(x, [table[k]["p50_ms"] for k in keys], label="p50")
     ax[0].set_ylabel("detection delay [ms]")
     ax[0].set_yscale("log")
+    ax[0].set_ylim(bottom=0.5)                   # encoder faults: 0 ms (decided at once)
     ax[0].legend()
     ax[1].bar(x, [table[k]["isolated_ok"] * 100 for k in keys])
     ax[1].set_ylabel("isolated correctly [%]")
