@@ -61,11 +61,13 @@ class BondGlyph:
     bond : Bond
         The bond.
     start, end : (float, float)
-        Ends of the drawn line (tail side, head side), cut back to the element labels.
+        Ends of the drawn line (tail side, head side), cut back to the element labels [drawing
+        units].
     barb : ((float, float), (float, float))
-        The half-arrow's barb, from the head end back along the bond to one side.
+        The half-arrow's barb, from the head end back along the bond to one side [drawing units].
     stroke : ((float, float), (float, float))
-        The causal stroke, a bar across the bond at the end of the element receiving the effort.
+        The causal stroke, a bar across the bond at the end of the element receiving the effort
+        [drawing units].
     stroke_at_head : bool
         Whether the stroke sits at the head end (else at the tail end).
     """

@@ -111,7 +111,7 @@ class R(Element):
         ``flow_law(e, **params) -> f`` (conductance form). Give both forms of a nonlinear law
         when the element may be forced into either causality and the law has no closed inverse.
     params : mapping of str to float or Parameter
-        Parameters of the laws, passed to them by keyword as sympy symbols.
+        Parameters of the laws, passed to them by keyword as sympy symbols [each in SI base units].
 
     Examples
     --------
@@ -225,7 +225,7 @@ class I(Element):
     state_name : str, optional
         Name of the state; default ``"<name>.p"`` or ``"<name>.f"``.
     start : float
-        Initial value of the state.
+        Initial value of the state [the generalised momentum's SI unit: V s, N s or N m s].
     state_unit : str
         Unit of the state.
     """

@@ -99,9 +99,9 @@ class EventRecord:
     t : float
         Time [s].
     x : ndarray
-        State just before the event.
+        State just before the event [each state in its own unit].
     x_after : ndarray
-        State just after it (differs from ``x`` at an impact).
+        State just after it (differs from ``x`` at an impact) [each state in its own unit].
     """
 
     name: str

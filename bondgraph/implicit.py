@@ -115,7 +115,7 @@ class ImplicitFunctions:
     offsets : tuple of int
         Start of each block's unknowns in ``z``.
     jac_rows, jac_cols : tuple of ndarray
-        Per block, the positions of the non-zeros of ``dr/dz``.
+        Per block, the positions of the non-zeros of ``dr/dz`` [-] (indices).
     jac_values : tuple of callable or None
         Per block, their values (None for a parameter-only matrix: see :class:`ImplicitModel`).
     rhs, outputs : callable

@@ -45,7 +45,7 @@ class Branch:
     p, n : str
         Nodes; ``"0"`` is ground. For ``"V"`` the potential of ``p`` minus ``n`` is the input.
     value : float
-        Resistance, capacitance or inductance.
+        Resistance, capacitance or inductance [Ohm, F or H].
     """
 
     kind: str

@@ -110,7 +110,7 @@ class Sampled(Signal):
     times : array_like
         Strictly increasing sample instants [s].
     values : array_like
-        Sample values, same length.
+        Sample values, same length [the input's unit].
     hold : {"zoh", "linear"}
         Piecewise-constant (the default, as a digital controller's output) or linear.
     name : str

@@ -42,11 +42,11 @@ class SimulationResult:
     t : ndarray, shape (nt,)
         Time [s].
     x : ndarray, shape (n_states, nt)
-        States.
+        States [each state in its own unit, ``system.states``].
     y : ndarray, shape (n_outputs, nt)
-        Outputs.
+        Outputs [each output in its declared unit].
     u : ndarray, shape (n_inputs, nt)
-        Inputs as applied.
+        Inputs as applied [each input in its declared unit].
     status : Status
         Success or failure; ``message`` says why.
     events : tuple of EventRecord
@@ -144,7 +144,7 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
         Zero-order-hold samples are honoured exactly: the solver restarts at each jump (or, for
         more than 5000 jumps, its step is bounded by the sample interval), so no jump is skipped.
     x0 : mapping or array, optional
-        Initial state; default each state's ``start``.
+        Initial state; default each state's ``start`` [each state in its own unit].
     params : mapping, optional
         Parameter overrides, without recompiling.
     t_eval : array_like, optional
@@ -153,7 +153,7 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
         A ``solve_ivp`` method. The default LSODA switches between non-stiff (Adams) and stiff
         (BDF) formulas by itself, with the analytic sparse Jacobian.
     rtol, atol : float
-        Tolerances.
+        Tolerances [-] relative; absolute in each state's unit.
     max_step : float
         Largest step [s].
     throw : bool

@@ -143,7 +143,7 @@ def to_unit(value: Any, unit: str, *, what: str) -> float:
     ----------
     value : float, pint.Quantity or str
         A plain number (taken to be in ``unit`` already), a quantity, or text such as
-        ``"470 mOhm"`` (parsed by pint, never evaluated).
+        ``"470 mOhm"`` (parsed by pint, never evaluated) [``unit``, or the quantity's own].
     unit : str
         The unit the model expects, e.g. ``"Ohm"``; ``""`` (undeclared) converts a quantity to
         SI base units.

@@ -93,7 +93,7 @@ class Target:
     where : str
         Where the paper reports it.
     band : (float, float) or None
-        If given, any value inside the band has zero residual.
+        If given, any value inside the band has zero residual [the target's unit].
     """
 
     name: str
@@ -217,7 +217,7 @@ class ClosedLoopRun:
     r, x, v, u : ndarray
         Reference [m], carriage position [m], velocity [m/s] and applied voltage [V] at ``t``.
     counts : ndarray of int
-        Encoder counts the controller saw.
+        Encoder counts the controller saw [counts].
     """
 
     t: np.ndarray = field(repr=False)

@@ -122,16 +122,16 @@ class FitResult:
     ----------
     parameters : tuple of FittedParameter
     residuals : ndarray
-        Residuals at the optimum (in the units the residual function returns).
+        Residuals at the optimum [the unit the residual function returns].
     residual_rms : float
-        Root mean square of the residuals.
+        Root mean square of the residuals [the residual function's unit].
     initial_rms : float
-        Root mean square of the residuals at the initial values.
+        Root mean square of the residuals at the initial values [the residual function's unit].
     correlation : ndarray
-        Correlation matrix of the parameter estimates.
+        Correlation matrix of the parameter estimates [-].
     singular_values : ndarray
         Singular values of the scaled Jacobian, largest first; a ratio of largest to smallest
-        above ~1e6 means some combination of parameters is not identifiable from these data.
+        above ~1e6 means some combination of parameters is not identifiable from these data [-].
     success : bool
     message : str
     nfev : int
@@ -213,7 +213,7 @@ def least_squares_fit(residuals: Callable[[dict[str, float]], np.ndarray],
         Budget of residual evaluations.
     diff_step : float
         Relative finite-difference step for the Jacobian (keep it well above the simulation's
-        relative tolerance).
+        relative tolerance) [-].
     loss : str
         ``least_squares`` loss (``"linear"``, ``"soft_l1"``, ...).
     progress : bool
@@ -328,7 +328,7 @@ class Experiment:
         Measurement standard deviation per signal [unit]; residuals are divided by it
         (default 1: unweighted).
     x0 : mapping or array, optional
-        Initial state (default the system's).
+        Initial state (default the system's) [each state in its own unit].
     name : str
         Label for messages.
     """
@@ -386,7 +386,7 @@ def fit_trajectories(system: "ODESystem", experiments: Sequence[Experiment],
     bounds : mapping of str to (float, float), optional
         Bounds for parameters given by name [unit].
     fixed : mapping of str to float, optional
-        Other parameter overrides held fixed during the fit.
+        Other parameter overrides held fixed during the fit [each in SI base units].
     method : str or bondgraph.Method
         A ``solve_ivp`` method name (passed to :func:`bondgraph.simulate` with ``rtol``,
         ``atol``), or a fixed-step :class:`bondgraph.Method` (e.g. ``Method.RK4``): then each
@@ -395,7 +395,7 @@ def fit_trajectories(system: "ODESystem", experiments: Sequence[Experiment],
     substeps : int
         Fixed steps per sample interval (fixed-step methods only).
     rtol, atol : float
-        Tolerances of ``solve_ivp``.
+        Tolerances of ``solve_ivp`` [-] relative; absolute in each state's unit.
     sigma_known : bool
         Residuals are weighted by known sigmas (see :func:`least_squares_fit`).
     max_nfev : int

@@ -242,11 +242,11 @@ def analyse_run(log: StageLog, drive: Drive, *, steady_fraction: float = 0.35,
     drive : Drive
         Motor, gear and encoder constants.
     steady_fraction : float
-        Final fraction of the constant part averaged for the terminal velocity and torque.
+        Final fraction of the constant part averaged for the terminal velocity and torque [-].
     move_counts : int
         Counts of travel above which the carriage is taken to have moved (above the noise).
     lam : float, optional
-        Spline smoothing parameter (default: see :func:`smooth_velocity`).
+        Spline smoothing parameter (default: see :func:`smooth_velocity`) [-].
 
     Raises
     ------

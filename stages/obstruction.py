@@ -159,7 +159,7 @@ class FrictionChange:
     t : float
         Time of the change [s].
     scale : float
-        Factor on every friction level and viscous coefficient (1: unchanged).
+        Factor on every friction level and viscous coefficient (1: unchanged) [-].
     values : mapping, optional
         Explicit new values by stage-parameter name (``{"b_pos": 4e4}``), applied after ``scale``.
     """

@@ -114,7 +114,7 @@ class ClosedLoopResult:
     position : ndarray
         True carriage position [m] at the tick.
     counts : ndarray of int64
-        Encoder counts the controller read at the tick (after encoder faults).
+        Encoder counts the controller read at the tick (after encoder faults) [counts].
     voltage : ndarray
         Voltage commanded by the controller at the tick [V] (after its saturation and delay),
         held over ``[t_k, t_k + dt)``.
@@ -130,13 +130,13 @@ class ClosedLoopResult:
         (0 without a wall or off it; briefly negative when the contact's damper pulls on a
         carriage leaving the wall).
     mode : ndarray of str
-        Controller mode at the tick (``"stiff"``, ``"soft"``, ``"stop"``).
+        Controller mode at the tick (``"stiff"``, ``"soft"``, ``"stop"``) [-].
     events : tuple of SupervisorEvent
         The supervisor's events, in time order.
     load : ndarray
         External load force [N] over the tick (obstruction, ``load=`` and faults).
     driver_fault : ndarray of bool
-        The driver's fault pin at the tick.
+        The driver's fault pin at the tick [-].
     """
 
     t: np.ndarray

@@ -32,13 +32,14 @@ def pd_loop(kp: float, kd: float, dt: float, v_max: float, delayed: bool, x: lis
     delayed : bool
         One sample of delay (``delay_samples == 1``) or none.
     x : list of float
-        Initial state (already loaded into the ticker's buffer ``xb``).
+        Initial state (already loaded into the ticker's buffer ``xb``) [each state in its own
+        unit].
     tick, unpack, xb
         The compiled ticker's ``tick(V, P)``, ``ffi.unpack`` and its state buffer.
     ix : int
         Index of the carriage position in the state.
     cpm, eps : float
-        Encoder counts per metre and the floor's edge tolerance.
+        Encoder counts per metre and the floor's edge tolerance [counts/m] and [counts].
     tl, ref, load : list of float
         Tick times [s], reference [m] and load force [N] per tick.
     v_supply : float

@@ -34,7 +34,7 @@ def parameter_value(value: Any, unit: str | None, want: str, *, what: str,
     ----------
     value : float or str
         A number given in ``unit`` or text such as ``"470 mOhm"`` (then ``unit`` must be
-        ``None`` or the same dimension).
+        ``None`` or the same dimension) [``unit``, or the text's own].
     unit : str or None
         The unit the file states for a number; ``None``: the number is already in ``want``.
     want : str

@@ -141,10 +141,10 @@ class Cases:
     dims : tuple of str
         Case axes: the varied names for a grid, ``("sample",)`` for Monte Carlo.
     coords : mapping of str to ndarray
-        Coordinate values along each axis.
+        Coordinate values along each axis [each axis in its quantity's unit].
     values : mapping of str to ndarray
         Per varied quantity, its value in each case, shape ``(N,)``, cases in C order over
-        ``dims``.
+        ``dims`` [each in its quantity's unit].
     """
 
     dims: tuple[str, ...]

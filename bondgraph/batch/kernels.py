@@ -72,7 +72,7 @@ class Adaptive:
     method : str
         A ``scipy.integrate.solve_ivp`` method name (``"LSODA"``, ``"RK45"``, ``"Radau"`` ...).
     rtol, atol : float
-        Tolerances.
+        Tolerances [-] relative; absolute in each state's unit.
     max_step : float
         Largest step [s].
     """

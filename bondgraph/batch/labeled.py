@@ -21,9 +21,9 @@ class NamedArray:
     dims : tuple of str
         Axis names, e.g. ``("R1.R", "signal", "time")``.
     coords : mapping of str to ndarray
-        Coordinates along each axis (same length as the axis).
+        Coordinates along each axis (same length as the axis) [each axis in its quantity's unit].
     data : ndarray
-        The values.
+        The values [the unit of the named quantity].
 
     Examples
     --------

@@ -40,7 +40,7 @@ class SweepResult:
     cases : Cases
         The design that was run.
     ok : ndarray of bool, shape ``cases.shape``
-        Whether each case succeeded.
+        Whether each case succeeded [-].
     status : Status
         ``SUCCESS`` when every case succeeded; ``message`` then lists the first failures.
     failures : tuple of (int, str)

@@ -86,10 +86,10 @@ class FixedStepResult:
     t : ndarray, shape (nsteps + 1,)
         Time [s] from 0.
     x : ndarray, shape (nsteps + 1, n_states)
-        States at each step boundary.
+        States at each step boundary [each state in its own unit, ``system.states``].
     y : ndarray, shape (nsteps + 1, n_outputs)
         Outputs at each boundary, with the input of the step that starts there (the last row
-        uses the last input).
+        uses the last input) [each output in its declared unit].
     """
 
     t: np.ndarray

@@ -72,7 +72,7 @@ class DiscretePD:
     u_max : float
         Upper command limit [actuator unit].
     u_min : float, optional
-        Lower limit; default ``-u_max``.
+        Lower limit; default ``-u_max`` [the command's unit, as ``u_max``].
     counts_per_unit : float
         Encoder resolution [counts / position unit]; 0 disables quantisation.
     delay : bool
@@ -114,11 +114,12 @@ class CompiledLoopRun:
     t : ndarray, shape (n + 1,)
         Tick times [s].
     x : ndarray, shape (n + 1, n_states)
-        Plant states at the ticks.
+        Plant states at the ticks [each state in its own unit].
     position : ndarray, shape (n + 1,)
-        True (unquantised) position at the ticks.
+        True (unquantised) position at the ticks [the measured output's unit, m for a stage].
     measured : ndarray, shape (n,)
-        Quantised measurement used by the controller at tick k.
+        Quantised measurement used by the controller at tick k [the measured output's unit, m for
+        a stage].
     command : ndarray, shape (n,)
         Actuator input applied over ``[t_k, t_k+1)``.
     """
@@ -139,9 +140,9 @@ class ManyRunsResult:
     rms_error, max_error : ndarray, shape (R,)
         RMS and maximum of ``|r_k - position_k|`` over the ticks [position unit].
     final_x : ndarray, shape (R, n_states)
-        States at the end.
+        States at the end [each state in its own unit].
     position : ndarray, shape (R, n + 1) or None
-        True positions, when recorded.
+        True positions, when recorded [the measured output's unit, m for a stage].
     """
 
     rms_error: np.ndarray

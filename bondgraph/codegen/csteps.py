@@ -73,7 +73,7 @@ def step_functions(cf: CFunctions, prefix: str, *, newton_tol: float = 1e-10,
     prefix : str
         Prefix of the functions (a C identifier), as used in :meth:`CFunctions.definitions`.
     newton_tol, newton_maxiter : float, int
-        Stopping rule of the implicit methods: ``max|dx| <= tol * (1 + max|x|)``.
+        Stopping rule of the implicit methods: ``max|dx| <= tol * (1 + max|x|)`` [-].
     static : bool
         Give the functions internal linkage (one translation unit); ``False`` for a library
         whose header declares them.

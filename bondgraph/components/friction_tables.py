@@ -109,7 +109,8 @@ class TabulatedFrictionLaw:
         Positive direction: speeds ``0 = v_0 < ... < v_n`` [m/s or rad/s] and the friction
         magnitude at each [N or N*m], >= 0.
     speeds_neg, forces_neg : array_like, optional
-        The same for negative motion (magnitudes at ``|v|``); default the positive table.
+        The same for negative motion (magnitudes at ``|v|``); default the positive table [m/s and
+        N, or rad/s and N m, as the positive side].
     """
 
     speeds: Any

@@ -61,7 +61,7 @@ class FaultSpec:
     t_on, t_off : float
         Onset and end [s].
     size : float
-        See ``kind``.
+        See ``kind`` [the unit ``kind`` gives].
     gap : float
         Wall distance ahead of the carriage at ``t_on`` [m].
     ramp : float
@@ -131,7 +131,7 @@ def simulate_batch(params: Sequence[StageParams], reference: np.ndarray, *, dt: 
     kp, kd : float or ndarray
         Stiff PD gains [V/m], [V*s/m] (per run if arrays).
     soft_kp, soft_kd : float
-        Soft PD gains, used where the supervisor requests ``soft``.
+        Soft PD gains, used where the supervisor requests ``soft`` [V/m] and [V s/m].
     supervisor : BatchSupervisor, optional
         Stepped at every tick with the counts, the applied voltage and the current.
     closed_loop : bool

@@ -82,7 +82,7 @@ class SupervisorConfig:
         Hysteresis of the clearing: every CUSUM (capped at its threshold while a fault lasts)
         below ``clear_z`` [sigma] for ``clear_ticks``.
     freeze_z : float
-        Adaptation frozen while ``|z| >= freeze_z``.
+        Adaptation frozen while ``|z| >= freeze_z`` [-].
     rls_lambda, rls_lambda_fault : float
         RLS forgetting factors in nominal running and after a friction/load change [-].
     rls_p0 : float

@@ -248,7 +248,7 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     t : float
         Time of the reading [s].
     c : float or array
-        Encoder counts (float; NaN for an invalid reading).
+        Encoder counts (float; NaN for an invalid reading) [counts].
     V : float or array
         Voltage applied over the tick that ended at ``t`` [V].
     i : float or array
