@@ -362,6 +362,14 @@ def _one_line(exc: BaseException) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``stage-twin``; returns the exit status (0, 1, 2 or 130)."""
     try:
+        return _main(argv)
+    except KeyboardInterrupt:   # one that lands while an error is being reported, say
+        print("stage-twin: interrupted; nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    try:
         ap = build_parser()
         args = ap.parse_args(argv)
     except SystemExit as exc:  # argparse: --help / --version (0) or a usage error (2)
