@@ -121,7 +121,8 @@ def test_failures_are_one_line_in_a_subprocess(tmp_path: Path) -> None:
 
 def test_ctrl_c_leaves_nothing_half_written(tmp_path: Path) -> None:
     out = tmp_path / "rep"
-    env = {**os.environ, "MPLBACKEND": "Agg"}
+    # without the compiled plant (base-only install) a CodegenWarning goes to stderr too
+    env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONWARNINGS": "ignore"}
     proc = subprocess.Popen([*EXE, "reproduce", "--out", str(out), "--quiet"], cwd=tmp_path,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
