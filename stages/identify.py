@@ -11,8 +11,13 @@ The procedure, as the paper describes it:
    (current assumed constant, so the inductance drops out);
 4. at the end of each run the carriage moves steadily, so the friction torque equals ``T``: fit,
    per direction, a straight line ``|T| = Tc + b |v|`` through the terminal points above the
-   static band (the viscous slope and Coulomb level), and take the static (breakaway) torque from
-   the runs that stayed at rest and the ones that moved (a bracket) or, better, from a slow ramp.
+   static band (the viscous slope and Coulomb level), and take the static (breakaway) torque
+   from the runs that move but settle inside the band (in a flat band, Fig. 2a, the friction
+   there *is* the breakaway level, measured at steady state), else from a slow ramp (its last
+   sample at rest: a few per cent late, by the carriage's response time), else from the bracket
+   between the runs that stayed at rest and the ones that moved. The band edge
+   ``(Ts - Tc) / b`` magnifies an error of the breakaway level by ``Ts / (Ts - Tc)`` (about 5x
+   for this stage), so the ramp's few per cent would move it by about 25 %.
 
 Torques are at the screw [N*m] (what Eq. (5) gives: the gear output), velocities at the carriage
 [m/s]; plots use mm/s like Fig. 2.
@@ -526,15 +531,33 @@ def _line(vs: np.ndarray, Ts: np.ndarray, volts: np.ndarray, where: str
     return float(c0), float(b), se0, seb, r, notes
 
 
-def _static(runs: Sequence[RunAnalysis], drive: Drive, sgn: float, label: str
-            ) -> tuple[float, float, tuple[float, float], tuple[str, ...]]:
-    """Breakaway torque of one direction from what the runs hold."""
+def _static(runs: Sequence[RunAnalysis], drive: Drive, sgn: float, label: str,
+            band: float = 0.0) -> tuple[float, float, tuple[float, float], tuple[str, ...]]:
+    """Breakaway torque of one direction from what the runs hold.
+
+    In order of preference: the terminal torque of runs that move but settle inside the static
+    band (``0 < |v| <= band``: in a flat band the friction *is* the breakaway level, measured at
+    steady state); the breakaway of slow ramps (the voltage at the last sample at rest: biased
+    late by the carriage's response time, a few per cent); the midpoint of the bracket between
+    the largest torque at rest and the smallest that moved.
+    """
     rest = [sgn * r.terminal_torque for r in runs
             if r.kind == "stationary" and sgn * r.voltage > 0]
     moving0 = [sgn * float(drive.torque(r.voltage, 0.0)) for r in runs
                if r.kind == "moving" and sgn * r.terminal_velocity > 0]
     lo = max(rest) if rest else math.nan
     hi = min(moving0) if moving0 else math.nan
+    inband = [sgn * r.terminal_torque for r in runs
+              if r.kind == "moving" and 0 < sgn * r.terminal_velocity <= band]
+    if inband:
+        level = float(np.mean(inband))
+        if len(inband) > 1:
+            return level, float(np.std(inband, ddof=1) / math.sqrt(len(inband))), (lo, hi), ()
+        if math.isfinite(lo) and math.isfinite(hi) and lo <= hi:
+            return level, (hi - lo) / (2 * math.sqrt(3)), (lo, hi), ()
+        return level, math.nan, (lo, hi), (
+            f"{label}: one run settled inside the static band: no standard error for the "
+            "breakaway (repeat it, or add a run at rest just below it)",)
     ramps = [sgn * r.breakaway_torque for r in runs if r.kind == "ramp" and sgn * r.voltage > 0]
     if ramps:
         se = float(np.std(ramps, ddof=1) / math.sqrt(len(ramps))) if len(ramps) > 1 else math.nan
@@ -568,7 +591,8 @@ def identify_friction(logs: Sequence[StageLog], drive: Drive, *, band: float = 2
     logs : sequence of StageLog
         Runs from rest, in any order, voltages repeated or not: each holds any lead-in (e.g.
         0 V) and then one constant voltage (the paper uses +-24, 19.2, 14.4, 9.6, 4.8, 2.4 V),
-        or is a slow ramp. Low voltages that do not move the carriage bracket the breakaway.
+        or is a slow ramp. Low voltages that do not move the carriage bracket the breakaway;
+        runs that settle inside the static band measure it (the flat band's level).
     drive : Drive
         Motor constants and kinematics for Eq. (5).
     band : float
@@ -616,7 +640,7 @@ def identify_friction(logs: Sequence[StageLog], drive: Drive, *, band: float = 2
         Ts = np.array([sgn * r.terminal_torque for r in mov])
         volts = np.array([r.voltage for r in mov])
         c0, b, se0, seb, rho, notes = _line(vs, Ts, volts, label)
-        static, se_s, bracket, snotes = _static(runs, drive, sgn, label)
+        static, se_s, bracket, snotes = _static(runs, drive, sgn, label, band)
         dirs.append(DirectionFriction(static, c0, b, bracket, len(mov), se_s, se0, seb, rho,
                                       notes + snotes))
     return FrictionIdentification(dirs[0], dirs[1], band, runs, drive)

@@ -120,7 +120,8 @@ def test_identification_plot_and_table(fid, tmp_path: Path) -> None:  # type: ig
 
 
 def test_breakaway_without_a_run_at_rest_is_not_determined(logs: list[StageLog]) -> None:
-    moving = [lg for lg in logs if abs(lg.voltage[-1]) > 1.01 * min(VB.values())]
+    # only runs that end beyond the static band: no run at rest, none settling in the band
+    moving = [lg for lg in logs if abs(lg.voltage[-1]) > 9.0]
     fid = identify_friction(moving, Drive.from_params(TRUE))
     assert np.isnan(fid.positive.static)
     assert any("breakaway not determined: every run moved" in n and "slow ramp" in n
@@ -152,3 +153,19 @@ def test_smoothing_spline_velocity_of_quantised_ramp() -> None:
     x = np.floor(5e-3 * t / q) * q  # 5 mm/s, quantised
     _, v = smooth_velocity(t, x)
     assert np.median(v) == pytest.approx(5e-3, rel=0.01)
+
+
+def test_runs_settling_in_the_band_measure_the_flat_level(logs: list[StageLog]) -> None:
+    """In a flat band (Fig. 2a) the friction of a run that settles inside it is the breakaway
+    level: with no run at rest, the runs just above breakaway (1.02 x, ending well inside the
+    band) give it, at steady state; the band edge ``(Fs - Fc) / b`` (which magnifies an error of
+    Fs about 5x here) then lands on 2.5 mm/s."""
+    moving = [lg for lg in logs if abs(lg.voltage[-1]) > 1.01 * min(VB.values())]
+    fid = identify_friction(moving, Drive.from_params(TRUE))
+    inband = [r for r in fid.runs if r.kind == "moving" and abs(r.terminal_velocity) <= _B]
+    assert len(inband) == 2
+    got = fid.carriage_forces(TRUE.screw_ratio, TRUE.xi)
+    for name in ("Fs_pos", "Fs_neg"):
+        assert got[name] == pytest.approx(getattr(TRUE, name), rel=0.01), name
+    for d in (fid.positive, fid.negative):
+        assert d.band_edge == pytest.approx(_B, rel=0.1)
