@@ -31,7 +31,11 @@ electrical plus non-negative viscous friction, P control at ``K = 1e5 V/m`` and 
 terminal velocity, leaving saturation at 0.08 s needs a velocity time constant near 0.02 s, and
 then the loop's damping ratio is at least ``0.5 sqrt((24 V - V_break) / (tau v K))`` (about 0.45):
 the overshoot stays below about 9 %, not 16.25 %; TARGETS.md's own check of the gain
-("leaves saturation around 0.1 s") is the consistent reading.
+("leaves saturation around 0.1 s") is the consistent reading. ``benchmarks/calibration_frontier.py``
+maps the bound over the whole structure (any R and Kb inside the physical bound, no Coulomb
+friction, which is the most overshoot any friction law allows, 1-3 samples of delay, ``L / R``
+up to 1 ms, other readings of K): leaving saturation by 0.088 s allows at most 10.6 %
+overshoot; only an electrical lag near 10 ms, which no 15 W motor has, would reach 15 %.
 
 Only a few combinations of the parameters are seen by these numbers (the thrust per volt
 ``Ka Kg xi / (R p)`` against the carriage's inertia and friction, the back-EMF ``Kb Kg / p``):
