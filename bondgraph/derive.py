@@ -370,7 +370,7 @@ def _resolve_efficiencies(sol: dict[sympy.Symbol, sympy.Expr],
             p = power.xreplace(_sub(power, sol)).xreplace(zero).xreplace(values)
             if p.free_symbols & set(pending):
                 continue
-            done[e] = el.eta.xreplace({el.arg: p})
+            done[e] = _subs_keep_minmax(el.eta, {el.arg: p})
         if not done:
             names = ", ".join(sorted(el.name for el, _ in pending.values()))
             raise AlgebraicLoopError(f"the power-dependent efficiencies of {names} depend on "
@@ -379,6 +379,29 @@ def _resolve_efficiencies(sol: dict[sympy.Symbol, sympy.Expr],
         for e in done:
             del pending[e]
     return values
+
+
+def _subs_keep_minmax(ex: sympy.Expr, mapping: dict[sympy.Symbol, sympy.Expr]) -> sympy.Expr:
+    """``ex.xreplace(mapping)`` with ``Min``/``Max`` rebuilt unevaluated.
+
+    Evaluating ``Max(-P, 0)`` with the power ``P`` of a drive train substituted makes sympy try
+    to order the arguments by proving inequalities between large expressions: a fifth of the
+    stage's first compile, for nothing (the power's sign is not known before run time). Numeric
+    arguments are still folded.
+    """
+    def rec(e: sympy.Expr) -> sympy.Expr:
+        got = mapping.get(e)  # type: ignore[call-overload]
+        if got is not None:
+            return got
+        if e.is_Atom:
+            return e
+        args = [rec(a) for a in e.args]
+        if all(a is b for a, b in zip(args, e.args)):
+            return e
+        if isinstance(e, (sympy.Min, sympy.Max)) and not all(a.is_number for a in args):
+            return e.func(*args, evaluate=False)
+        return e.func(*args)
+    return rec(ex)
 
 
 def _tidy(expr: sympy.Expr) -> sympy.Expr:

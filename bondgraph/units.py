@@ -217,6 +217,11 @@ def dimensionality(unit: str) -> tuple[float, ...] | None:
     """
     if unit == "":
         return None
+    if isinstance(unit, str) and len(unit) <= _MAX_TEXT:
+        from .unitdims import fast_dimensionality  # SI symbols without building pint's registry
+        fast = fast_dimensionality(unit)
+        if fast is not None:
+            return fast
     return dimensionality_of(parse_unit(unit, what="unit"))
 
 
