@@ -51,7 +51,7 @@ from ..numeric import numeric_functions
 from ..stepper import Method, Stepper
 from .cemit import CodegenError, emit_c
 from .calls import CRhs, CTicker
-from .cffi_build import DEFAULT_FLAGS, CompilerUnavailableError
+from .cffi_build import DEFAULT_FLAGS, BuildMode, CompilerUnavailableError
 from .cmodule import c_module
 from .csteps import METHOD_CODES, status_error
 from .hoist import hoist
@@ -445,7 +445,8 @@ def _nz(a: np.ndarray) -> np.ndarray:
 
 def make_backend(system: "ODESystem", backend: Backend = Backend.C, *, fallback: bool = True,
                  flags: tuple[str, ...] = DEFAULT_FLAGS,
-                 cache: str | os.PathLike[str] | None = None) -> NumpyBackend | CBackend:
+                 cache: str | os.PathLike[str] | None = None,
+                 build: BuildMode = "abi") -> NumpyBackend | CBackend:
     """The numeric backend of ``system``.
 
     Parameters
@@ -462,6 +463,11 @@ def make_backend(system: "ODESystem", backend: Backend = Backend.C, *, fallback:
     cache : path, optional
         Cache directory of compiled modules (default ``$BONDGRAPH_CACHE`` or
         ``~/.cache/bondgraph``).
+    build : {"abi", "api"}
+        How the C module is built (:mod:`bondgraph.codegen.cffi_build`): ``"abi"``, a plain
+        shared library (a small model's first module in a few tenths of a second) or ``"api"``,
+        a CPython extension (a second more to build once, about 0.1 us less per call from
+        Python).
 
     Raises
     ------
@@ -487,7 +493,7 @@ def make_backend(system: "ODESystem", backend: Backend = Backend.C, *, fallback:
     if backend is Backend.NUMPY:
         return NumpyBackend(system)
     try:
-        mod = c_module(system, flags=flags, cache=cache)
+        mod = c_module(system, flags=flags, cache=cache, mode=build)
     except CompilerUnavailableError as exc:
         if not fallback:
             raise

@@ -5,27 +5,43 @@ the compiler, the cffi version and the Python ABI; the shared object is kept in
 :func:`cache_dir` (``$BONDGRAPH_CACHE`` or ``~/.cache/bondgraph``), so a second run, in the same
 or another process, loads it without compiling. Writes are atomic (build in a private temporary
 directory, then rename), so concurrent processes never load a half-written file.
+
+Two ways to build, chosen per module:
+
+* ``"abi"`` (the default): the source is compiled by one compiler call into a plain shared
+  library, loaded with cffi's ABI mode (``ffi.dlopen``). No setuptools, no CPython headers: the
+  first module of a small model is ready in about a tenth of a second plus the compiler.
+  The functions of the ``cdef`` are exported through thin wrappers (the generated functions keep
+  internal linkage, so the compiler still inlines and prunes them).
+* ``"api"``: a CPython extension module built by cffi (``ffi.set_source`` / ``ffi.compile``):
+  a fixed cost of about a second per module (setuptools, the extension build), in exchange for
+  calls from Python that skip libffi (a few tenths of a microsecond per call).
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.machinery
 import importlib.util
 import os
+import re
 import shutil
+import subprocess
 import sys
 import sysconfig
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import Any, Literal
 
 from .cemit import CodegenError
 
-__all__ = ["DEFAULT_FLAGS", "CompilerUnavailableError", "CompiledModule", "cache_dir",
-           "compiler_available", "compile_module"]
+__all__ = ["DEFAULT_FLAGS", "CompilerUnavailableError", "CompiledModule", "BuildMode",
+           "cache_dir", "compiler_available", "compile_module", "exported_source"]
+
+BuildMode = Literal["abi", "api"]
 
 #: Flags for generated code: optimised, strict C99 semantics, no fast-math (results stay IEEE
 #: so every backend agrees to rounding; ISO C mode also turns off FMA contraction). ``-O3``
@@ -98,9 +114,90 @@ def _load(name: str, path: Path) -> ModuleType:
     return mod
 
 
+_DECL = re.compile(r"^(?P<ret>[\w\s\*]*?[\w\*])\s*\b(?P<name>[A-Za-z_]\w*)\s*"
+                   r"\((?P<params>[^()]*)\)$")
+
+
+_C_TYPES = frozenset({"void", "char", "short", "int", "long", "float", "double", "signed",
+                      "unsigned", "const", "volatile"})
+
+
+def _declarations(cdef: str) -> list[tuple[str, str, list[str]]]:
+    """``(return type, name, [parameter declarations])`` of each function of ``cdef``."""
+    out = []
+    for decl in " ".join(cdef.split()).split(";"):
+        decl = decl.strip()
+        if not decl:
+            continue
+        m = _DECL.match(decl)
+        if m is None:
+            raise CodegenError(f"cannot export the declaration {decl!r} from a shared library "
+                               "(functions only); build this module with mode='api'")
+        params = [q.strip() for q in m["params"].split(",")]
+        params = [] if params in ([""], ["void"]) else params
+        out.append((m["ret"].strip(), m["name"], params))
+    return out
+
+
+def exported_source(source: str, cdef: str) -> str:
+    """``source`` with every function of ``cdef`` exported under its own name.
+
+    The generated definitions keep internal linkage (``static``): they are renamed by a macro
+    while the source is compiled, and an exported wrapper of the original name calls each.
+
+    Examples
+    --------
+    >>> print(exported_source("static int f(int a) { return a + 1; }", "int f(int a);"))
+    #define f f__bg_internal
+    static int f(int a) { return a + 1; }
+    #undef f
+    __attribute__((visibility("default"))) int f(int a) { return f__bg_internal(a); }
+    <BLANKLINE>
+    """
+    decls = _declarations(cdef)
+    head = "".join(f"#define {n} {n}__bg_internal\n" for _, n, _ in decls)
+    tail = "".join(f"#undef {n}\n" for _, n, _ in decls)
+    for ret, n, params in decls:
+        names = []
+        for q in params:
+            ids = re.findall(r"[A-Za-z_]\w*", q)
+            if len(ids) < 2 or ids[-1] in _C_TYPES or q.endswith("*") or "..." in q:
+                raise CodegenError(f"parameter {q!r} of {n} has no name; name it in the cdef")
+            names.append(ids[-1])
+        call = f"{n}__bg_internal({', '.join(names)})"
+        body = f"{call};" if ret == "void" else f"return {call};"
+        tail += (f'__attribute__((visibility("default"))) {ret} {n}({", ".join(params) or "void"})'
+                 f" {{ {body} }}\n")
+    return f"{head}{source}\n{tail}"
+
+
+@functools.lru_cache(maxsize=64)
+def _dlopen(path: str, cdef: str) -> tuple[Any, Any]:
+    """``(ffi, lib)`` of a shared library (one cffi handle per file and process)."""
+    import cffi
+    ffi = cffi.FFI()
+    ffi.cdef(cdef)
+    return ffi, ffi.dlopen(path)
+
+
+def _build_shared(cc: str, source: str, cdef: str, flags: tuple[str, ...], tmp: str,
+                  name: str) -> Path:
+    src = Path(tmp) / f"{name}.c"
+    out = Path(tmp) / f"{name}.so"
+    src.write_text(exported_source(source, cdef))
+    cmd = [cc, *flags, "-shared", "-fPIC", "-o", str(out), str(src), "-lm"]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        log = (done.stderr or done.stdout).strip().splitlines()
+        raise CodegenError(f"compiling module {name} with {cc} failed: {' | '.join(log[:6])}; "
+                           "the generated source is reproducible with emit_c(system)")
+    return out
+
+
 def compile_module(source: str, cdef: str, *, tag: str = "bg",
                    flags: tuple[str, ...] = DEFAULT_FLAGS,
-                   cache: str | os.PathLike[str] | None = None) -> CompiledModule:
+                   cache: str | os.PathLike[str] | None = None,
+                   mode: BuildMode = "abi") -> CompiledModule:
     """Compile ``source`` (C) exposing the declarations ``cdef``, or load it from the cache.
 
     Parameters
@@ -115,6 +212,9 @@ def compile_module(source: str, cdef: str, *, tag: str = "bg",
         Extra compiler flags; part of the cache key.
     cache : path, optional
         Cache directory; default :func:`cache_dir`.
+    mode : {"abi", "api"}
+        A plain shared library loaded with ``ffi.dlopen`` (fast to build) or a CPython
+        extension (faster calls); see the module's notes. Part of the cache key.
 
     Raises
     ------
@@ -134,17 +234,30 @@ def compile_module(source: str, cdef: str, *, tag: str = "bg",
                                        "install gcc or clang, or use Backend.NUMPY")
     if not tag.isidentifier():
         raise CodegenError(f"module tag {tag!r} must be an identifier")
+    if mode not in ("abi", "api"):
+        raise CodegenError(f"mode={mode!r} is not a build mode; use 'abi' (a shared library, "
+                           "fast to build) or 'api' (a CPython extension, faster calls)")
     h = hashlib.sha256()
     for part in (source, cdef, repr(tuple(flags)), cc, cffi.__version__,
-                 sys.implementation.cache_tag, sysconfig.get_config_var("EXT_SUFFIX") or ""):
+                 sys.implementation.cache_tag, sysconfig.get_config_var("EXT_SUFFIX") or "",
+                 mode):
         h.update(part.encode())
         h.update(b"\0")
     key = h.hexdigest()
     name = f"_{tag}_{key[:20]}"
     suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
     root = cache_dir(cache)
-    path = root / f"{name}{suffix}"
     compiled = False
+    if mode == "abi":
+        path = root / f"{name}.abi.so"
+        if not path.exists():
+            root.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=root, prefix=".build-") as tmp:
+                os.replace(_build_shared(cc, source, cdef, tuple(flags), tmp, name), path)
+            compiled = True
+        ffi, lib = _dlopen(str(path), cdef)
+        return CompiledModule(ffi, lib, path, key, compiled)
+    path = root / f"{name}{suffix}"
     if not path.exists():
         ffi = cffi.FFI()
         ffi.cdef(cdef)

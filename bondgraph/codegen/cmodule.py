@@ -14,7 +14,7 @@ import os
 from typing import TYPE_CHECKING
 
 from .cemit import emit_c
-from .cffi_build import DEFAULT_FLAGS, CompiledModule, compile_module
+from .cffi_build import DEFAULT_FLAGS, BuildMode, CompiledModule, compile_module
 from .csteps import step_functions
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -264,7 +264,12 @@ static int bg_step_blocks(int method, long N, double *X, const double *U, long s
 
 
 def c_module(system: "ODESystem", *, flags: tuple[str, ...] = DEFAULT_FLAGS,
-             cache: str | os.PathLike[str] | None = None) -> CompiledModule:
-    """Generate, compile (or load from the cache) the C module of ``system``."""
+             cache: str | os.PathLike[str] | None = None,
+             mode: BuildMode = "abi") -> CompiledModule:
+    """Generate, compile (or load from the cache) the C module of ``system``.
+
+    ``mode``: ``"abi"`` (a shared library loaded with ``ffi.dlopen``, fast to build) or
+    ``"api"`` (a CPython extension, faster calls); see :mod:`.cffi_build`.
+    """
     src, cdef = _c_source(system)
-    return compile_module(src, cdef, tag="bg", flags=flags, cache=cache)
+    return compile_module(src, cdef, tag="bg", flags=flags, cache=cache, mode=mode)
