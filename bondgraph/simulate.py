@@ -309,10 +309,11 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
             st = np.asarray(sol.t, dtype=float).reshape(-1)
             sy = np.asarray(sol.y, dtype=float).reshape(system.n_states, st.size)
             keep = np.isin(st, pts)
-            ts.append(st[keep])
-            xsol.append(sy[:, keep])
-            usol.append(np.array([u_full(tk, xk) for tk, xk in zip(st[keep], sy[:, keep].T)]
-                                 ).T.reshape(len(sigs), int(keep.sum())))
+            tk_, xk_ = (st, sy) if keep.all() else (st[keep], sy[:, keep])
+            ts.append(tk_)
+            xsol.append(xk_)
+            usol.append(_inputs_at(tk_, xk_, frozen, sigs, u_full,
+                                   stops is not None and (stops.resting or stops.frictions)))
             hit = _first_terminal(sol, [e.terminal for e in user_events] + [True] * len(stop_ev))
             for j, ev in enumerate(user_events):
                 for tk, yk in zip(sol.t_events[j], sol.y_events[j]):
@@ -366,6 +367,20 @@ def _frictions(frictions: Sequence[StickSlip] | None) -> tuple[StickSlip, ...]:
     for f in out:
         if not isinstance(f, StickSlip):
             raise ModelError(f"frictions= takes bondgraph.events.StickSlip objects, got {f!r}")
+    return out
+
+
+def _inputs_at(t: np.ndarray, x: np.ndarray, frozen: list[float | None], sigs: list[Signal],
+               u_full: Any, stateful: bool) -> np.ndarray:
+    """The inputs at the output times ``t`` (states ``x``), ``(n_inputs, len(t))``: a held
+    input is broadcast, a time function evaluated per point (a large model's run spent more
+    time building one small array per output point than in its right-hand side)."""
+    if stateful:  # a resting stop or friction overrides inputs from the state
+        return np.array([u_full(tk, xk) for tk, xk in zip(t, x.T)]).T.reshape(len(sigs),
+                                                                              t.size)
+    out = np.empty((len(sigs), t.size))
+    for j, (f, s) in enumerate(zip(frozen, sigs)):
+        out[j] = f if f is not None else [s(tk) for tk in t]
     return out
 
 
