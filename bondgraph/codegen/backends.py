@@ -98,6 +98,9 @@ class FixedStepResult:
 
 
 def _vec(a: Any, n: int, what: str, name: str) -> np.ndarray:
+    if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (n,) \
+            and a.flags.c_contiguous:
+        return a  # the fast path: already what the C function reads
     arr = np.ascontiguousarray(a, dtype=float).reshape(-1)
     if arr.shape != (n,):
         raise SimulationError(f"system {name!r}: {what} has {arr.size} entries, expected {n}")
@@ -138,7 +141,14 @@ class _Base:
         return Xa, Ua, Pa, N
 
     def _p(self, p: Any) -> np.ndarray:
-        if p is None or isinstance(p, Mapping):
+        if p is None:  # the defaults, checked once (parameter_vector checks denominators)
+            got = self.__dict__.get("_p_default")
+            if got is None:
+                got = self.system.parameter_vector(None)
+                got.setflags(write=False)
+                object.__setattr__(self, "_p_default", got)  # a cache of derived numbers
+            return got
+        if isinstance(p, Mapping):
             return self.system.parameter_vector(p)
         return _vec(p, len(self.system.parameters), "the parameter vector", self.system.name)
 
@@ -315,6 +325,9 @@ class NumpyBackend(_Base):
                        dict(zip(self.system.parameter_symbols, pv.tolist())))
 
 
+_ENTRY = {"rhs": "bg_rhs", "outputs": "bg_outputs", "jac": "bg_jac"}
+
+
 @dataclass(frozen=True)
 class CBackend(_Base):
     """Generated C compiled through cffi; see :func:`make_backend`."""
@@ -340,8 +353,9 @@ class CBackend(_Base):
         out = np.empty(max(nout, 1))
         lib = self.module.lib
         if not self.system.blocks:
-            getattr(lib, f"bg_{kind}")(self._ptr(x), self._ptr(u), self._ptr(p),
-                                       self._ptr(out))
+            fb = self.module.ffi.from_buffer
+            getattr(lib, _ENTRY[kind])(fb("double[]", x), fb("double[]", u),
+                                       fb("double[]", p), fb("double[]", out))
             return out[:nout]
         q = self._q(p)  # implicit blocks: factors once per parameter set
         st = getattr(lib, f"bg_{kind}_q")(self._ptr(_nz(x)), self._ptr(_nz(u)), self._ptr(p),
