@@ -313,7 +313,7 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
             ts.append(tk_)
             xsol.append(xk_)
             usol.append(_inputs_at(tk_, xk_, frozen, sigs, u_full,
-                                   stops is not None and (stops.resting or stops.frictions)))
+                                   bool(stops is not None and (stops.resting or stops.frictions))))
             hit = _first_terminal(sol, [e.terminal for e in user_events] + [True] * len(stop_ev))
             for j, ev in enumerate(user_events):
                 for tk, yk in zip(sol.t_events[j], sol.y_events[j]):
