@@ -192,3 +192,30 @@ def test_a_loop_fed_by_a_nonlinear_capacitor_keeps_its_factors_in_q() -> None:
         x, u = np.array([q]), np.array([2.0])
         assert be.rhs(x, u) == pytest.approx(bm.rhs(x, u), rel=1e-12, abs=1e-15)
         assert be.jacobian(x, u) == pytest.approx(bm.jacobian(x, u), rel=1e-11)
+
+
+def test_fmu_reports_a_singular_block_as_an_error_naming_the_loop(tmp_path: Path) -> None:
+    """The modulated resistance driven to zero: the FMU's step fails with fmi2Error and a
+    logged message naming the loop, instead of NaN states."""
+    fmpy = pytest.importorskip("fmpy")
+    from fmpy.fmi1 import FMICallException
+    from bondgraph.codegen.fmu import export_fmu
+    mod, _ = _modulated_grid()
+    s = mod.compile()
+    ex = export_fmu(s, tmp_path / "modgrid.fmu")
+    rm = next(n for n in s.input_names if n != "V")
+    messages: list[bytes] = []
+
+    def logger(env: Any, name: Any, status: Any, category: Any, message: Any) -> None:
+        messages.append(message)
+
+    ok = fmpy.simulate_fmu(str(ex.path), fmi_type="CoSimulation", stop_time=0.05,
+                           output_interval=1e-2, start_values={"V": 1.0, rm: 3.0},
+                           output=[s.state_names[0]])
+    assert np.all(np.isfinite(ok[s.state_names[0]]))
+    with pytest.raises(FMICallException, match="fmi2DoStep"):
+        fmpy.simulate_fmu(str(ex.path), fmi_type="CoSimulation", stop_time=0.05,
+                          output_interval=1e-2, start_values={"V": 1.0, rm: 0.0},
+                          logger=logger)
+    text = b" ".join(messages).decode()
+    assert "singular" in text and "'Rm'" in text and "t=0" in text

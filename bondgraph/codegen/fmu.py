@@ -40,6 +40,7 @@ import sympy
 
 from .. import __version__
 from ..errors import BondGraphError
+from .cblocks import STATUS_BASE, block_status
 from .cemit import CFunctions, c_comment, c_identifier, emit_c
 from .fmu_templates import FMU_C
 
@@ -309,13 +310,23 @@ def _c_source(cf: CFunctions, system: "ODESystem", variables: list[FmuVariable],
     table += [f"  {v.value_reference:4d}  {v.causality:9s} {v.name}" for v in variables]
     header = (cf.argument_comment()
               + "/*\n" + "\n".join(" * " + c_comment(r) for r in table) + "\n */\n")
+    msgs = [block_status(system, STATUS_BASE + k) or "" for k in range(2 * len(system.blocks))]
     return FMU_C.substitute(
         header=header, nx=cf.n_states, nu=cf.n_inputs, np=cf.n_parameters, ny=cf.n_outputs,
         nyv=len(exposed), guid=guid, x_start=_c_list(x0), x_nominal=_c_list(nominal),
         u_start=_c_list(u0), p_start=_c_list(p),
         p_tunable=_c_list([int(q.name in tunable) for q in system.parameters], str),
         y_index=_c_list(exposed, str), cs_max_step=_fmt(cs_max_step or 0.0),
-        functions=cf.definitions("model", static=True))
+        functions=cf.definitions("model", static=True), nq=max(cf.n_derived, 1),
+        q_status=int(bool(cf.n_z)), status_base=STATUS_BASE, n_block_msg=len(msgs),
+        block_msgs=", ".join(f'"{_c_text(t)}"' for t in msgs) or "0")
+
+
+def _c_text(text: str, limit: int = 400) -> str:
+    """``text`` as the body of a C string literal (printable ASCII, escaped, bounded; a ``?``
+    closes the literal so that no trigraph forms)."""
+    out = "".join(ch if 32 <= ord(ch) < 127 else "?" for ch in text[:limit])
+    return out.replace("\\", "\\\\").replace('"', '\\"').replace("?", '?""')
 
 
 def _build(source: str, mid: str, workdir: Path, cc: str | None) -> tuple[Path, bool, str]:

@@ -87,6 +87,13 @@ typedef struct {
 #define VR_Y (2 * NX + NU + NP)
 #define N_VR (VR_Y + NYV)
 #define DIM(n) ((n) > 0 ? (n) : 1)
+#define NQ $nq
+/* 1: q[NQ - 1] holds the status of the parameter-only factorisation of the implicit blocks */
+#define Q_STATUS $q_status
+/* the message of block failure status STATUS_BASE + k (the same text as the Python backends) */
+#define STATUS_BASE $status_base
+#define N_BLOCK_MSG $n_block_msg
+static const char *const BLOCK_MSG[DIM(N_BLOCK_MSG)] = {$block_msgs};
 
 static const char GUID[] = "$guid";
 static const double X_START[DIM(NX)] = {$x_start};
@@ -114,7 +121,9 @@ typedef struct {
     Data d;
     double dx[DIM(NX)];
     double y[DIM(NY)];
+    double q[NQ];          /* parameter-only terms and block factors, per parameter set */
     int dirty;
+    int qdirty;
     fmi2Type type;
     int logging;
     fmi2CallbackLogger logger;
@@ -148,14 +157,42 @@ static void start_values(Instance *m)
     for (i = 0; i < DIM(NP); i++) m->d.p[i] = P_START[i];
     m->d.mode = M_INSTANTIATED;
     m->dirty = 1;
+    m->qdirty = 1;
 }
 
-static void refresh(Instance *m)
+/* q[] of the current parameters (factored once per parameter set); nonzero status when a
+   block matrix is singular at these parameter values */
+static int prepare(Instance *m)
 {
-    if (!m->dirty) return;
-    model_rhs(m->d.x, m->d.u, m->d.p, m->dx);
-    model_outputs(m->d.x, m->d.u, m->d.p, m->y);
+    if (m->qdirty) {
+        model_pre(m->d.p, m->q);
+        m->qdirty = 0;
+    }
+    return Q_STATUS ? (int)m->q[NQ - 1] : 0;
+}
+
+static const char *block_failure(int st)
+{
+    if (st >= STATUS_BASE && st - STATUS_BASE < N_BLOCK_MSG) return BLOCK_MSG[st - STATUS_BASE];
+    return "the generated code failed";
+}
+
+/* the derivatives and outputs at the current point; fmi2Error (logged, naming the loops)
+   when an implicit block cannot be solved */
+static fmi2Status refresh(Instance *m, const char *fn)
+{
+    int st;
+    if (!m->dirty) return fmi2OK;
+    st = prepare(m);
+    if (st == 0) st = model_rhs_q(m->d.x, m->d.u, m->d.p, m->q, m->dx);
+    if (st == 0) st = model_outputs_q(m->d.x, m->d.u, m->d.p, m->q, m->y);
+    if (st) {
+        say(m, fmi2Error, "%s: %s, at t=%g (status %d); check the parameter values and the "
+            "inputs", fn, block_failure(st), m->d.time, st);
+        return fmi2Error;
+    }
     m->dirty = 0;
+    return fmi2OK;
 }
 
 static int before_init(const Instance *m)
@@ -249,10 +286,16 @@ FMI2_Export fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[
     for (i = 0; i < nvr; i++) {
         long k = (long)vr[i];
         if (k < NX) value[i] = m->d.x[k];
-        else if (k < VR_U) { refresh(m); value[i] = m->dx[k - VR_DX]; }
+        else if (k < VR_U) {
+            if (refresh(m, "fmi2GetReal") != fmi2OK) return fmi2Error;
+            value[i] = m->dx[k - VR_DX];
+        }
         else if (k < VR_P) value[i] = m->d.u[k - VR_U];
         else if (k < VR_Y) value[i] = m->d.p[k - VR_P];
-        else if (k < N_VR) { refresh(m); value[i] = m->y[Y_INDEX[k - VR_Y]]; }
+        else if (k < N_VR) {
+            if (refresh(m, "fmi2GetReal") != fmi2OK) return fmi2Error;
+            value[i] = m->y[Y_INDEX[k - VR_Y]];
+        }
         else return fail(m, "fmi2GetReal", "unknown value reference", k);
     }
     return fmi2OK;
@@ -281,6 +324,7 @@ FMI2_Export fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
                             "fmi2ExitInitializationMode (export it as tunable to change it "
                             "later)", k);
             m->d.p[k - VR_P] = value[i];
+            m->qdirty = 1;
         } else if (k < N_VR) {
             return fail(m, "fmi2SetReal", "an output is computed, it cannot be set", k);
         } else {
@@ -332,6 +376,7 @@ FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
     if (FMUstate == NULL) return fail(m, "fmi2SetFMUstate", "no state given", 0);
     m->d = *(const Data *)FMUstate;
     m->dirty = 1;
+    m->qdirty = 1;
     return fmi2OK;
 }
 
@@ -442,7 +487,7 @@ FMI2_Export fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[
     Instance *m = (Instance *)c;
     size_t i;
     if (nx != (size_t)NX) return fail(m, "fmi2GetDerivatives", "wrong nx", (long)nx);
-    refresh(m);
+    if (refresh(m, "fmi2GetDerivatives") != fmi2OK) return fmi2Error;
     for (i = 0; i < nx; i++) derivatives[i] = m->dx[i];
     return fmi2OK;
 }
@@ -476,20 +521,24 @@ FMI2_Export fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Re
 }
 
 /* ------------------------------------------------------------------ Co-Simulation */
-static void rk4(Instance *m, double h)
+/* one RK4 step; nonzero status (x unchanged) when an implicit block cannot be solved */
+static int rk4(Instance *m, double h)
 {
     double k1[DIM(NX)], k2[DIM(NX)], k3[DIM(NX)], k4[DIM(NX)], xt[DIM(NX)];
     const double h2 = h / 2.0, h6 = h / 6.0;
     double *x = m->d.x;
-    int i;
-    model_rhs(x, m->d.u, m->d.p, k1);
+    const double *q = m->q;
+    int i, st = prepare(m);
+    if (st == 0) st = model_rhs_q(x, m->d.u, m->d.p, q, k1);
+    if (st) return st;
     for (i = 0; i < NX; i++) xt[i] = x[i] + h2 * k1[i];
-    model_rhs(xt, m->d.u, m->d.p, k2);
+    if ((st = model_rhs_q(xt, m->d.u, m->d.p, q, k2)) != 0) return st;
     for (i = 0; i < NX; i++) xt[i] = x[i] + h2 * k2[i];
-    model_rhs(xt, m->d.u, m->d.p, k3);
+    if ((st = model_rhs_q(xt, m->d.u, m->d.p, q, k3)) != 0) return st;
     for (i = 0; i < NX; i++) xt[i] = x[i] + h * k3[i];
-    model_rhs(xt, m->d.u, m->d.p, k4);
+    if ((st = model_rhs_q(xt, m->d.u, m->d.p, q, k4)) != 0) return st;
     for (i = 0; i < NX; i++) x[i] = x[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    return 0;
 }
 
 FMI2_Export fmi2Status fmi2SetRealInputDerivatives(fmi2Component c,
@@ -530,7 +579,17 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunication
         if (n < 1) n = 1;
     }
     if (communicationStepSize > 0.0)
-        for (k = 0; k < n; k++) rk4(m, communicationStepSize / n);
+        for (k = 0; k < n; k++) {
+            const int st = rk4(m, communicationStepSize / n);
+            if (st) {
+                m->d.mode = M_ERROR;
+                m->dirty = 1;
+                say(m, fmi2Error, "fmi2DoStep: %s, at t=%g (status %d); check the parameter "
+                    "values and the inputs", block_failure(st),
+                    currentCommunicationPoint + k * communicationStepSize / n, st);
+                return fmi2Error;
+            }
+        }
     m->d.time = currentCommunicationPoint + communicationStepSize;
     m->dirty = 1;
     for (i = 0; i < NX; i++)
