@@ -51,18 +51,20 @@ def grid_rows(sizes: list[int], repeat: int) -> tuple[list[dict[str, Any]], dict
         for n in sizes:
             net = resistor_grid(n, capacitors=caps)
             n_r = sum(b.kind == "R" for b in net)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             s = from_netlist(net, f"grid{n}").compile()
-            tc = time.perf_counter() - t0
+            tc, cpu = time.perf_counter() - t0, time.process_time() - c0
             m = BoundModel(s)
             x, u = s.x0 + 0.1, np.array([1.0])
             t_rhs = median_time(lambda: m.rhs(x, u), max(repeat * 20, 20))
             nz = sum(b.size for b in s.blocks)
-            pts.append((n_r, tc, t_rhs, nz))
+            pts.append((n_r, tc, t_rhs, nz, cpu))
             target = "<= 2 s" if n == 10 else "<= 20 s" if n == 30 else ""
             ok = (tc <= 2.0) if n == 10 else (tc <= 20.0) if n == 30 else None
             rows.append(dict(name=f"grid {n}x{n}, {caps} C ({n_r} R): compile", value=tc,
                              unit="s", target=target, ok=ok))
+            rows.append(dict(name="  its CPU time (less sensitive to the load)", value=cpu,
+                             unit="s", target="", ok=None))
             rows.append(dict(name=f"grid {n}x{n}, {caps} C: rhs ({nz} block unknowns)",
                              value=t_rhs * 1e6, unit="us", target="", ok=None))
         if len(pts) >= 2:
@@ -71,10 +73,15 @@ def grid_rows(sizes: list[int], repeat: int) -> tuple[list[dict[str, Any]], dict
                                                                  1)[0])
             fits[f"rhs_exponent_{caps}C"] = float(np.polyfit(lr, np.log([p[2] for p in pts]),
                                                              1)[0])
+            fits[f"compile_cpu_exponent_{caps}C"] = float(np.polyfit(
+                lr, np.log([p[4] for p in pts]), 1)[0])
             fits[f"unknowns_per_resistor_{caps}C"] = pts[-1][3] / pts[-1][0]
             rows.append(dict(name=f"grid, {caps} C: compile time ~ elements^k, k",
                              value=fits[f"compile_exponent_{caps}C"], unit="", target="~1",
                              ok=fits[f"compile_exponent_{caps}C"] < 1.5))
+            rows.append(dict(name=f"grid, {caps} C: compile CPU time ~ elements^k, k",
+                             value=fits[f"compile_cpu_exponent_{caps}C"], unit="",
+                             target="~1", ok=fits[f"compile_cpu_exponent_{caps}C"] < 1.5))
             rows.append(dict(name=f"grid, {caps} C: rhs time ~ elements^k, k",
                              value=fits[f"rhs_exponent_{caps}C"], unit="", target="",
                              ok=None))
@@ -203,14 +210,19 @@ def main(argv: list[str] | None = None) -> int:
                     help="print one compile time of the N x N grid with CAPS capacitors (pint "
                          "loaded first; for A/B runs against an exported older tree on "
                          "PYTHONPATH)")
+    ap.add_argument("--cpu", action="store_true",
+                    help="with --compile: also print the compile's CPU time on a second line")
     a = ap.parse_args(argv)
     if a.compile:
         from bondgraph.units import registry
         registry()
         model = from_netlist(resistor_grid(a.compile[0], capacitors=a.compile[1]), "grid")
         t0 = time.perf_counter()
+        c0 = time.process_time()
         model.compile()
         print(f"{time.perf_counter() - t0:.2f}")
+        if a.cpu:
+            print(f"cpu {time.process_time() - c0:.2f}")
         return 0
     if a.compiled_only:
         rows = compiled_rows([5, 10] if a.quick else [5, 10, 30], a.repeat)

@@ -514,16 +514,20 @@ def _solve_loop(vs: list[sympy.Symbol], w: _Work, sol: dict[sympy.Symbol, sympy.
         reason = (f"{len(vs)} variables, above the closed-form limit of "
                   f"{SYMBOLIC_MAX_VARIABLES}")
     if not reason:
-        # the greedy tearing depends on the order of the variables: keep the best of a few
-        tears, local = min((_tear(order, assign, sol) for order in
+        # the greedy tearing depends on the order of the variables: keep the best of a few.
+        # In 'auto' only a loop of one or two tear variables is solved in closed form, so the
+        # tearing stops as soon as it needs more (a large mesh would need hundreds)
+        limit = (None if mode == "symbolic" or carries else
+                 max(SYMBOLIC_MAX_TEARS, 2 if len(vs) <= SYMBOLIC_SMALL_LOOP else 0))
+        tears, local = min((_tear(order, assign, sol, limit) for order in
                             (vs, vs[::-1], sorted(vs, key=lambda v: -len(assign[v].args)))),
                            key=lambda got: len(got[0]))
         small = len(tears) <= SYMBOLIC_MAX_TEARS or (len(tears) == 2
                                                       and len(vs) <= SYMBOLIC_SMALL_LOOP)
         if mode == "auto" and not carries and not small:
-            reason = (f"{len(tears)} tear variables in {len(vs)} variables: the closed form "
-                      f"would grow with the loop's spanning trees (limit: {SYMBOLIC_MAX_TEARS}, "
-                      f"or 2 in at most {SYMBOLIC_SMALL_LOOP} variables)")
+            reason = (f"more than {len(tears) - 1} tear variables in {len(vs)} variables: the "
+                      f"closed form would grow with the loop's spanning trees (limit: "
+                      f"{SYMBOLIC_MAX_TEARS}, or 2 in at most {SYMBOLIC_SMALL_LOOP} variables)")
         else:
             known = {**sol, **local}
             eqs = [t - assign[t].xreplace(_sub(assign[t], known)) for t in tears]
@@ -560,34 +564,45 @@ def _solve_loop(vs: list[sympy.Symbol], w: _Work, sol: dict[sympy.Symbol, sympy.
 
 
 def _tear(vs: list[sympy.Symbol], assign: dict[sympy.Symbol, sympy.Expr],
-          sol: dict[sympy.Symbol, sympy.Expr]
+          sol: dict[sympy.Symbol, sympy.Expr], limit: int | None = None
           ) -> tuple[list[sympy.Symbol], dict[sympy.Symbol, sympy.Expr]]:
     """Tear a (small) loop.
 
     A few *tear* variables are kept as unknowns (greedily, until the rest of the loop is acyclic);
     every other variable of the loop is substituted in dependency order, so only a small linear
     system in the tear variables is solved. Solving all bond variables of a loop at once makes
-    symbolic LU and cancellation blow up on loops through several two-ports.
+    symbolic LU and cancellation blow up on loops through several two-ports. With ``limit``,
+    the tearing gives up after ``limit + 1`` tear variables (returned without substitutions):
+    the caller only needs to know that the loop is too large for a closed form.
     """
-    import networkx as nx
     order = {v: k for k, v in enumerate(vs)}
     inloop = set(vs)
-    H = nx.DiGraph()
-    H.add_nodes_from(vs)
-    H.add_edges_from((d, v) for v in vs for d in assign[v].free_symbols if d in inloop)
+    succ: dict[sympy.Symbol, set[sympy.Symbol]] = {v: set() for v in vs}  # d -> its users
+    for v in vs:
+        for d in assign[v].free_symbols:
+            if d in inloop:
+                succ[d].add(v)
     tears: list[sympy.Symbol] = []
     while True:
-        cyclic = [c for c in nx.strongly_connected_components(H)
-                  if len(c) > 1 or any(H.has_edge(v, v) for v in c)]
+        graph = {v: sorted(succ[v], key=order.__getitem__) for v in vs}
+        comps = strongly_connected(graph)
+        cyclic = [c for c in comps if len(c) > 1 or c[0] in succ[c[0]]]
         if not cyclic:
             break
+        if limit is not None and len(tears) > limit:
+            return tears, {}
         comp = max(cyclic, key=lambda c: (len(c), -min(order[v] for v in c)))
-        t = max(sorted(comp, key=order.__getitem__),
-                key=lambda v: H.in_degree(v) * H.out_degree(v))
+        indeg = {v: 0 for v in comp}
+        for d in vs:
+            for v in succ[d]:
+                if v in indeg:
+                    indeg[v] += 1
+        t = max(sorted(comp, key=order.__getitem__), key=lambda v: indeg[v] * len(succ[v]))
         tears.append(t)
-        H.remove_edges_from(list(H.out_edges(t)))
+        succ[t] = set()
     local: dict[sympy.Symbol, sympy.Expr] = {}
-    for v in nx.topological_sort(H):
+    for comp in comps:  # acyclic now: the components are single variables, in order
+        v = comp[0]
         if v not in tears:
             ex = assign[v]
             local[v] = ex.xreplace({s: sol[s] if s in sol else local[s]
