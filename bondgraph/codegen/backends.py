@@ -51,7 +51,7 @@ from ..numeric import numeric_functions
 from ..stepper import Method, Stepper
 from .cemit import CodegenError, emit_c
 from .calls import CRhs, CTicker
-from .cffi_build import DEFAULT_FLAGS, CompilerUnavailableError
+from .cffi_build import DEFAULT_FLAGS, BuildMode, CompilerUnavailableError
 from .cmodule import c_module
 from .csteps import METHOD_CODES, status_error
 from .hoist import hoist
@@ -98,6 +98,9 @@ class FixedStepResult:
 
 
 def _vec(a: Any, n: int, what: str, name: str) -> np.ndarray:
+    if type(a) is np.ndarray and a.dtype == np.float64 and a.shape == (n,) \
+            and a.flags.c_contiguous:
+        return a  # the fast path: already what the C function reads
     arr = np.ascontiguousarray(a, dtype=float).reshape(-1)
     if arr.shape != (n,):
         raise SimulationError(f"system {name!r}: {what} has {arr.size} entries, expected {n}")
@@ -138,7 +141,14 @@ class _Base:
         return Xa, Ua, Pa, N
 
     def _p(self, p: Any) -> np.ndarray:
-        if p is None or isinstance(p, Mapping):
+        if p is None:  # the defaults, checked once (parameter_vector checks denominators)
+            got = self.__dict__.get("_p_default")
+            if got is None:
+                got = self.system.parameter_vector(None)
+                got.setflags(write=False)
+                object.__setattr__(self, "_p_default", got)  # a cache of derived numbers
+            return got
+        if isinstance(p, Mapping):
             return self.system.parameter_vector(p)
         return _vec(p, len(self.system.parameters), "the parameter vector", self.system.name)
 
@@ -315,6 +325,9 @@ class NumpyBackend(_Base):
                        dict(zip(self.system.parameter_symbols, pv.tolist())))
 
 
+_ENTRY = {"rhs": "bg_rhs", "outputs": "bg_outputs", "jac": "bg_jac"}
+
+
 @dataclass(frozen=True)
 class CBackend(_Base):
     """Generated C compiled through cffi; see :func:`make_backend`."""
@@ -340,8 +353,9 @@ class CBackend(_Base):
         out = np.empty(max(nout, 1))
         lib = self.module.lib
         if not self.system.blocks:
-            getattr(lib, f"bg_{kind}")(self._ptr(x), self._ptr(u), self._ptr(p),
-                                       self._ptr(out))
+            fb = self.module.ffi.from_buffer
+            getattr(lib, _ENTRY[kind])(fb("double[]", x), fb("double[]", u),
+                                       fb("double[]", p), fb("double[]", out))
             return out[:nout]
         q = self._q(p)  # implicit blocks: factors once per parameter set
         st = getattr(lib, f"bg_{kind}_q")(self._ptr(_nz(x)), self._ptr(_nz(u)), self._ptr(p),
@@ -445,7 +459,8 @@ def _nz(a: np.ndarray) -> np.ndarray:
 
 def make_backend(system: "ODESystem", backend: Backend = Backend.C, *, fallback: bool = True,
                  flags: tuple[str, ...] = DEFAULT_FLAGS,
-                 cache: str | os.PathLike[str] | None = None) -> NumpyBackend | CBackend:
+                 cache: str | os.PathLike[str] | None = None,
+                 build: BuildMode = "abi") -> NumpyBackend | CBackend:
     """The numeric backend of ``system``.
 
     Parameters
@@ -462,6 +477,11 @@ def make_backend(system: "ODESystem", backend: Backend = Backend.C, *, fallback:
     cache : path, optional
         Cache directory of compiled modules (default ``$BONDGRAPH_CACHE`` or
         ``~/.cache/bondgraph``).
+    build : {"abi", "api"}
+        How the C module is built (:mod:`bondgraph.codegen.cffi_build`): ``"abi"``, a plain
+        shared library (a small model's first module in a few tenths of a second) or ``"api"``,
+        a CPython extension (a second more to build once, about 0.1 us less per call from
+        Python).
 
     Raises
     ------
@@ -487,7 +507,7 @@ def make_backend(system: "ODESystem", backend: Backend = Backend.C, *, fallback:
     if backend is Backend.NUMPY:
         return NumpyBackend(system)
     try:
-        mod = c_module(system, flags=flags, cache=cache)
+        mod = c_module(system, flags=flags, cache=cache, mode=build)
     except CompilerUnavailableError as exc:
         if not fallback:
             raise
