@@ -90,8 +90,11 @@ StepperFactory = Callable[[StageModel, float, int, StageParams], PlantStepper]
 @functools.lru_cache(maxsize=8)
 def _c_backend(friction: FrictionModel, exponent: float, wall_side: int | None) -> Any:
     """The compiled backend of one stage *structure* (parameter values are passed at run time;
-    generating the C source takes about a second, so it is done once per structure)."""
-    return make_backend(_compile(friction, exponent, wall_side), Backend.C, fallback=False)
+    generating the C source takes about a second, so it is done once per structure). It is
+    built as a CPython extension (``build="api"``): its tick is called 1000 times a second, and
+    cffi's ABI mode costs about 0.2 us more per call (``benchmarks/bench_coldstart.py``)."""
+    return make_backend(_compile(friction, exponent, wall_side), Backend.C, fallback=False,
+                        build="api")
 
 
 def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: StageParams, *,
