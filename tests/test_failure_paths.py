@@ -174,7 +174,14 @@ def test_long_span_failure_path_reports_cleanly() -> None:
 
 
 def test_explicit_method_on_stiff_model_warns() -> None:
+    """dx/dt = -k x^3 is stiff at the start (|lambda| = 3 k x0^2 = 3e7 1/s: an explicit method
+    would need ~1e7 steps over 1 s) and not later (|lambda| = 3 / (2 t)), so the warning fires
+    while RK45 still finishes quickly, on the analytic x(t) = 1 / sqrt(1 + 2 k t)."""
+    k = 1e7
     x = StateVar("x", sympy.Symbol("x", real=True), 1.0)
-    stiff = ODESystem("stiff", (x,), (), (), (-1e7 * x.symbol,))
-    with pytest.warns(RuntimeWarning, match="stiff at the start.*use method='LSODA'"):
-        simulate(stiff, (0.0, 1.0), method="RK45", t_eval=[0.0, 1e-6])
+    stiff = ODESystem("stiff", (x,), (), (), (-k * x.symbol ** 3,))
+    with pytest.warns(RuntimeWarning, match=r"'stiff' is stiff at the start \(fastest rate "
+                                            r"\|lambda\| = 3e\+07 1/s\).*use method='LSODA'"):
+        res = simulate(stiff, (0.0, 1.0), method="RK45", t_eval=[0.0, 1e-6, 1.0])
+    t = np.array([0.0, 1e-6, 1.0])
+    np.testing.assert_allclose(res["x"], 1.0 / np.sqrt(1.0 + 2.0 * k * t), rtol=1e-4)
