@@ -113,10 +113,15 @@ def _module_of(mutant: str, modules: tuple[str, ...]) -> str:
     return dotted
 
 
-def run(modules: tuple[str, ...], tests: tuple[str, ...], *, children: int) -> list[ModuleScore]:
-    """Mutate ``modules`` in a scratch copy, run ``tests``, and score each module."""
+def run(modules: tuple[str, ...], tests: tuple[str, ...], *, children: int,
+        keep: Path | None = None) -> list[ModuleScore]:
+    """Mutate ``modules`` in a scratch copy, run ``tests``, and score each module.
+
+    ``keep``: run in this (new or empty) folder and leave it, so that ``mutmut show NAME`` run
+    there prints a survivor's diff; default: a temporary folder, removed afterwards."""
     with tempfile.TemporaryDirectory(prefix="mutation-") as tmp:
-        dest = Path(tmp)
+        dest = Path(tmp) if keep is None else keep
+        dest.mkdir(parents=True, exist_ok=True)
         _scratch_copy(dest)
         _write_config(dest, modules, tests)
         cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(children)]
@@ -159,6 +164,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--children", type=int, default=2,
                     help="parallel test processes (default: 2, the cores of this machine)")
     ap.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    ap.add_argument("--keep", type=Path, default=None,
+                    help="run in this folder (outside the repository) and keep it, for "
+                         "`mutmut show NAME` there (default: a temporary folder)")
     args = ap.parse_args(argv)
     if not 0.0 <= args.min_score <= 1.0:
         ap.error("--min-score is a share between 0 and 1")
@@ -173,7 +181,12 @@ def main(argv: list[str] | None = None) -> int:
     missing = [p for p in modules + tests if not (ROOT / p).exists()]
     if missing:
         ap.error(f"not found in the repository: {', '.join(missing)}")
-    scores = run(modules, tests, children=args.children)
+    if args.keep is not None:
+        keep = args.keep.resolve()
+        if keep.is_relative_to(ROOT) or (keep.exists() and any(keep.iterdir())):
+            ap.error(f"--keep {args.keep}: give a new or empty folder outside the repository")
+    scores = run(modules, tests, children=args.children,
+                 keep=None if args.keep is None else args.keep.resolve())
     if args.json:
         print(json.dumps([{"module": s.module, "score": s.score, "scored": s.scored,
                            "equivalent": s.equivalent, **s.counts,
