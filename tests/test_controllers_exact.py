@@ -49,13 +49,13 @@ def test_pid_exactly_at_the_limit_still_integrates(sign: float) -> None:
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_pid_integrates_out_of_saturation_when_the_error_pulls_back(sign: float) -> None:
     """An integral charged to sign * 30 V and a small error of the other sign: the output is
-    still beyond the limit (30 - 1 - 0.5 = 28.5 V), but the error drives the integral back
-    towards it, so it is not clamped: 30 - 0.5 = 29.5."""
+    still beyond the limit (30 - 0.5 - 0.25 = 29.25 V), but the error drives the integral back
+    towards it, so it is not clamped: 30 - 0.25 = 29.75."""
     pid = PIDController(kp=1.0, ki=1.0, dt=0.5, v_max=24.0, delay_samples=0)
     state = PIDState(None, sign * 30.0, ())
-    u, s = pid.step(state, 0.0, m(sign * 1.0), 0.0)
+    u, s = pid.step(state, 0.0, m(sign * 0.5), 0.0)
     assert u == sign * 24.0
-    assert s.integral == sign * 29.5
+    assert s.integral == sign * 29.75
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0])
@@ -136,8 +136,15 @@ def test_pd_presets_keep_every_setting() -> None:
                          (lambda **k: PDController.at_stiffness(2.0, **k), 2e5, 7600.0)):
         c = make(dt=5e-4, v_max=12.0, delay_samples=2)
         assert (c.kp, c.kd, c.dt, c.v_max, c.delay_samples) == (kp, kd, 5e-4, 12.0, 2)
-    c = PDController.stiff()
-    assert (c.dt, c.v_max, c.delay_samples) == (1e-3, 24.0, 1)
+    for c in (PDController.stiff(), PDController.soft(), PDController.at_stiffness(0.25)):
+        assert (c.dt, c.v_max, c.delay_samples) == (1e-3, 24.0, 1)
+
+
+def test_pd_hands_over_the_voltage_in_flight() -> None:
+    pd = PDController(kp=2.0, dt=0.5, delay_samples=1)
+    _, s = pd.step(pd.init(), 0.0, m(0.0), 1.5)            # 3 V computed, applied next tick
+    h = pd.handover(s)
+    assert (h.previous_error, h.last_command, h.pending) == (1.5, 3.0, (3.0,))
 
 
 # ---------------------------------------------------------------------------- errors
@@ -162,6 +169,10 @@ def test_pd_presets_keep_every_setting() -> None:
                                                r"\[V\], got True$"),
     (lambda: PDController(kp=1.0, delay_samples=-1),
      r"^PDController: delay_samples must be an integer >= 0, got -1$"),
+    (lambda: PDController(kp=1.0, delay_samples=1.5),
+     r"^PDController: delay_samples must be an integer >= 0, got 1\.5$"),
+    (lambda: PDController(kp=1.0, delay_samples=True),
+     r"^PDController: delay_samples must be an integer >= 0, got True$"),
     (lambda: PIDController(kp=1.0, ki=1.0, delay_samples=-1),
      r"^PIDController: delay_samples must be an integer >= 0, got -1$"),
     (lambda: PIDController(kp=1.0, ki=1.0, dt=float("inf")),
