@@ -49,9 +49,12 @@ mutation-smoke: $(MUTSTAMP)
 	MPLBACKEND=Agg $(PY) tools/mutation.py --preset smoke --min-score 0.9
 
 # branch coverage of bondgraph and stages, uncovered branches listed; HTML report in out/coverage
+# (two xdist workers: the 2 cores of the reference box; COV_WORKERS=0 runs in one process)
+COV_WORKERS ?= 2
 coverage: $(MUTSTAMP)
-	MPLBACKEND=Agg $(PY) -m pytest --cov=bondgraph --cov=stages --cov-branch \
-		--cov-report=term-missing:skip-covered --cov-report=html:out/coverage
+	MPLBACKEND=Agg $(PY) -m pytest -n $(COV_WORKERS) -p no:randomly --cov=bondgraph --cov=stages --cov-branch \
+		--cov-report=term-missing:skip-covered --cov-report=html:out/coverage \
+		--cov-report=json:out/coverage.json
 
 
 # the documentation site (Sphinx + numpydoc + sphinx-gallery): warnings are errors, the gallery

@@ -185,3 +185,21 @@ def test_controller_argument_errors_name_the_argument_its_unit_and_the_value(mak
                                                                              ) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(StageSignalError, match=message):
         make()
+
+
+def test_pd_compute_is_the_saturated_law_before_the_delay_line() -> None:
+    """kp = 2, kd = 1, dt = 0.5: e = 1.5 after 0.5 gives 3 + (1.5 - 0.5) / 0.5 = 5 V; clipped to
+    +-4 V at v_max = 4; the first sample has no derivative; the delay line is left alone."""
+    from stages.control.pd import PDState
+    pd = PDController(kp=2.0, kd=1.0, dt=0.5, v_max=24.0)
+    assert pd.compute(PDState(0.5, (9.0,)), 1.5, 0.0) == (5.0, PDState(1.5, (9.0,)))
+    assert pd.compute(PDState(None, (9.0,)), 1.5, 0.0) == (3.0, PDState(1.5, (9.0,)))
+    low = PDController(kp=2.0, kd=1.0, dt=0.5, v_max=4.0)
+    assert low.compute(PDState(0.5, ()), 1.5, 0.0) == (4.0, PDState(1.5, ()))
+    assert low.compute(PDState(-0.5, ()), -1.5, 0.0) == (-4.0, PDState(-1.5, ()))
+
+
+def test_pid_handover_gives_its_error_and_the_voltage_in_flight() -> None:
+    pid = PIDController(kp=1.0, ki=1.0, delay_samples=2)
+    assert pid.handover(PIDState(0.25, 3.0, (7.0, 8.0))) == Handover(0.25, None, 8.0, (7.0, 8.0))
+    assert pid.handover(PIDState(None, 0.0, ())) == Handover(None, None, 0.0, ())
