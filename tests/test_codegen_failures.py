@@ -111,3 +111,44 @@ def test_status_error_names_every_code_and_an_unknown_one() -> None:
     assert str(status_error(s, 4)) == "system 'decay': out of memory"
     err = status_error(s, 7)
     assert type(err) is SimulationError and str(err) == "system 'decay': status 7"
+
+
+def _oscillator() -> ODESystem:
+    """x' = v, v' = -x (unit mass and stiffness): a Jacobian with two entries off the diagonal."""
+    x = StateVar("x", sympy.Symbol("x", real=True), 1.0)
+    v = StateVar("v", sympy.Symbol("v", real=True), 0.0)
+    return ODESystem("oscillator", (x, v), (), (), (v.symbol, -x.symbol))
+
+
+@needs_cc
+@pytest.mark.parametrize("method", [Method.IMPLICIT_EULER, Method.TRAPEZOIDAL])
+def test_implicit_steps_of_the_oscillator_by_hand(cache, method: Method) -> None:  # type: ignore[no-untyped-def]
+    """The theta method on z' = A z, A = [[0, 1], [-1, 0]]: z1 = (I - h theta A)^-1
+    (I + h (1 - theta) A) z0, i.e. a rotation scaled by 1 / sqrt(1 + h^2) per step for
+    backward Euler (it damps) and a pure rotation for the trapezoidal rule (the Cayley
+    transform: x^2 + v^2 stays 1 to rounding)."""
+    s = _oscillator()
+    cb = make_backend(s, Backend.C, cache=cache)
+    h, n = 0.1, 50
+    theta = 1.0 if method is Method.IMPLICIT_EULER else 0.5
+    A = np.array([[0.0, 1.0], [-1.0, 0.0]])
+    M = np.linalg.solve(np.eye(2) - h * theta * A, np.eye(2) + h * (1 - theta) * A)
+    z = [np.array([1.0, 0.0])]
+    for _ in range(n):
+        z.append(M @ z[-1])
+    res = cb.simulate_fixed(s.x0, np.zeros((1, 0)), h, nsteps=n, method=method)
+    np.testing.assert_allclose(res.x, np.array(z), rtol=1e-9, atol=1e-12)
+    r2 = res.x[:, 0] ** 2 + res.x[:, 1] ** 2
+    if method is Method.TRAPEZOIDAL:
+        np.testing.assert_allclose(r2, 1.0, rtol=1e-12)
+    else:
+        np.testing.assert_allclose(r2, (1 + h * h) ** -np.arange(n + 1.0), rtol=1e-9)
+
+
+def test_step_functions_linkage() -> None:
+    cf = emit_c(_oscillator())
+    one_tu = step_functions(cf, "osc")
+    lib = step_functions(cf, "osc", static=False)
+    for name in ("euler", "rk4", "solve", "theta", "step_q", "step"):
+        assert f"static int osc_{name}(" in one_tu
+        assert f"\nint osc_{name}(" in lib and f"static int osc_{name}(" not in lib
