@@ -152,3 +152,15 @@ def test_step_functions_linkage() -> None:
     for name in ("euler", "rk4", "solve", "theta", "step_q", "step"):
         assert f"static int osc_{name}(" in one_tu
         assert f"\nint osc_{name}(" in lib and f"static int osc_{name}(" not in lib
+
+
+@needs_cc
+def test_a_system_without_jacobian_entries_compiles_and_steps_exactly(cache) -> None:  # type: ignore[no-untyped-def]
+    """dx/dt = 2 has an empty Jacobian (the index tables fall back to one dummy entry): every
+    method integrates the constant rate exactly, x = 1 + 2 t."""
+    s = _scalar("ramp", lambda x: sympy.Integer(2))
+    assert emit_c(s).n_jac == 0
+    cb = make_backend(s, Backend.C, cache=cache)
+    for method in (Method.EULER, Method.RK4, Method.IMPLICIT_EULER, Method.TRAPEZOIDAL):
+        res = cb.simulate_fixed(s.x0, np.zeros((1, 0)), 0.25, nsteps=4, method=method)
+        np.testing.assert_allclose(res.x[:, 0], 1.0 + 2.0 * res.t, rtol=1e-15)
