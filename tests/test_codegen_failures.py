@@ -5,6 +5,8 @@ the system, the cause and the fix."""
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 import pytest
 import sympy
@@ -27,7 +29,7 @@ def cache(tmp_path_factory):  # type: ignore[no-untyped-def]
     return tmp_path_factory.mktemp("ccache")
 
 
-def _scalar(name: str, rhs: "callable[[sympy.Symbol], sympy.Expr]") -> ODESystem:  # type: ignore[valid-type]
+def _scalar(name: str, rhs: Callable[[sympy.Symbol], sympy.Expr]) -> ODESystem:
     x = StateVar("x", sympy.Symbol("x", real=True), 1.0)
     return ODESystem(name, (x,), (), (), (rhs(x.symbol),))
 

@@ -17,8 +17,10 @@ from stages.reproduce_checks import (asymmetric_slopes, band_edges_ok, barely_mo
                                      mark, roots_trend, soft_stiff_tradeoff, within, zones_grow)
 
 #: The paper's values (/work/shared/paper/TARGETS.md: Fig. 2b, Sec. 4.1, Fig. 3) [SI].
-PAPER = {"v+24": 12.2e-3, "v-24": -10.3e-3, "ol_settle": (0.05, 0.15), "peak": 11e-3,
-         "overshoot": 0.1625, "settling": 0.24, "leaves": 0.08, "band": 2.5e-3}
+PAPER: dict[str, float] = {"v+24": 12.2e-3, "v-24": -10.3e-3, "peak": 11e-3,
+                           "overshoot": 0.1625, "settling": 0.24, "leaves": 0.08,
+                           "band": 2.5e-3}
+OPEN_LOOP_SETTLING = (0.05, 0.15)   # [s], Sec. 4.1
 
 NUM = r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?"
 
@@ -64,7 +66,7 @@ def test_fig2b_and_fig3_verdicts_against_the_papers_numbers(report: Reproduction
     r = row(report, "3", "steady-state error")
     assert r.ok == mark(inside([abs(nums(r.twin)[0]) * 1e-6], 0.0, 1e-5))   # printed in um
     r = row(report, "2b / 4.1", "open-loop settling")
-    lo, hi = PAPER["ol_settle"]
+    lo, hi = OPEN_LOOP_SETTLING
     assert [abs(v) for v in nums(r.paper)[:2]] == [lo, hi]        # "0.05-0.15 s"
     st = [abs(v) for v in nums(r.twin)[:2]]                   # min-max of the moving runs
     assert st[0] <= st[1]
