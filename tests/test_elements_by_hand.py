@@ -113,3 +113,24 @@ def test_resistor_laws_and_errors() -> None:
     with pytest.raises(ModelError, match=r"element 'd': law parameter name '1a' is not an "
                        r"identifier"):
         R("d", effort_law=lambda f, **k: f, params={"1a": 1.0})
+
+
+@pytest.mark.parametrize("kind, role", [(C, "c"), (I, "i")])
+def test_a_storage_value_bound_later_must_stay_positive(kind, role) -> None:  # type: ignore[no-untyped-def]
+    """The parameter made from a number keeps the passivity bound (> 0, zero excluded), so a
+    value bound at simulation time is checked as the constructor checks it."""
+    (p,) = kind("s", **{role: 2.0}).parameters
+    assert p.check(0.5) == 0.5
+    for bad in (0.0, -1.0):
+        with pytest.raises(ParameterError, match=rf"s\.{role}.*> 0"):
+            p.check(bad)
+
+
+def test_laws_modulated_by_an_input_and_owner_named_in_value_errors() -> None:
+    g = Input("g")
+    r = R("brake", effort_law=lambda f, n: n * sympy.tanh(f), params={"n": g})
+    assert r.inputs == (g,) and sympy.simplify(r.e_of_f - g.symbol * sympy.tanh(r.arg)) == 0
+    c = C("s", law=lambda q, k: k * q, params={"k": g})
+    assert c.inputs == (g,)
+    with pytest.raises(ModelError, match=r"^element 'r', r: got the string 'bad'"):
+        R("r", r="bad")
