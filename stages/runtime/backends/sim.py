@@ -13,6 +13,15 @@ clock's time whenever the encoder is read, the voltage held in between (zero-ord
 ``realtime=False`` the clock is a :class:`~stages.runtime.interfaces.VirtualClock` and a run goes
 as fast as the computer allows.
 
+A wall is not compiled into the plant: the plant is always the stage *without* a wall (one
+compiled structure, shared with every nominal run), and while the wall is present its contact
+force, the law of :class:`~stages.obstruction.Wall` (``F = k ramp(d) + c sigma(d) v``, the
+penetration ``d`` and the carriage velocity ``v`` of the true state), is added to the load input
+``P`` and updated at every RK4 substep (the plant then advances one substep per ticker call).
+Placing a wall, wherever and whenever, costs nothing; deriving and generating C for the walled
+structure costs a minute of CPU per process, which no runtime user should wait for.
+:attr:`SimStage.contact_force` is the force of the last substep [N].
+
 Examples
 --------
 >>> be = sim_backend(SimConfig(realtime=False))
@@ -27,13 +36,13 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 from ...encoder import EDGE_EPS as _EDGE_EPS
 from ...model import build_stage
 from ...faults import FaultSet, as_fault_set
-from ...obstruction import FrictionChange, Obstruction
+from ...obstruction import FrictionChange, Wall
 from ...params import CALIBRATED, StageParams
 from ...sim import DEFAULT_SUBSTEPS, make_plant_stepper
 from ..errors import RuntimeConfigError
@@ -126,18 +135,21 @@ class SimStage:
         self.clock = clock
         self.v_supply = float(c.params.V_supply)
         self.faults: FaultSet = c.faults
-        wall = self.faults.wall
-        self.model = build_stage(c.params, obstruction=Obstruction(wall=wall) if wall else None)
-        m = self.model
+        # the plant without a wall (the wall's force enters through the load input P)
+        self.model = m = build_stage(c.params)
         names = m.system.input_names
         self._iv, self._ip = names.index(m.voltage_input), names.index(m.load_input)
-        self._iw = names.index(m.wall_input) if m.wall_input is not None else None
         self._ix = m.system.state_index(m.position_state)
         self._ii = m.system.state_index("motor.L.i")
         self._iomega = m.system.state_index("motor.rotor.w")
-        self._step = make_plant_stepper(m, c.dt, c.substeps, c.params).step_list
         self._scale = 1.0
-        self._wall_placed = wall is None or wall.gap is None
+        self._make_steppers(c.params)
+        wall = self.faults.wall
+        self._wall: Wall | None = None
+        self._wall_at = 0.0                # its position [m] once placed
+        if wall is not None and wall.gap is None:
+            self._place(wall)
+        self.contact_force = 0.0
         self.x: list[float] = m.initial_state(c.x0).tolist()
         self._u = [0.0] * len(names)
         self.cpm = m.encoder.counts_per_metre
@@ -183,6 +195,53 @@ class SimStage:
         return self.config.params.Kb * self.x[self._iomega] if abs(self.x[self._ii]) < 0.05 \
             else 0.0
 
+    def _make_steppers(self, params: StageParams) -> None:
+        c = self.config
+        self._step = make_plant_stepper(self.model, c.dt, c.substeps, params).step_list
+        self._substep = make_plant_stepper(self.model, c.dt / c.substeps, 1, params).step_list
+        self._v_per_omega = _carriage_per_rotor(params)
+
+    def _place(self, wall: Wall) -> None:
+        self._wall = wall
+        self._wall_at = wall.parameter_values()["wall.position"]
+
+    def wall_force(self, x: list[float]) -> float:
+        """Contact force of the present wall on the carriage in the state ``x`` [N] (positive
+        pushing it towards -x, like the load ``P``); 0.0 without a placed wall.
+
+        The law of :class:`~stages.obstruction.Wall` (the same as the compiled contact element
+        of :func:`stages.model.build_stage`): with the penetration ``d = side (x - position)``
+        and ``s = clip(d / delta, 0, 1)``, ``F = side (k ramp(d) + c sigma(d) side v)``,
+        ``ramp = delta s**2 / 2 + max(d - delta, 0)``, ``sigma = s**2 (3 - 2 s)``.
+        """
+        w = self._wall
+        if w is None:
+            return 0.0
+        side = w.side
+        d = side * (x[self._ix] - self._wall_at)
+        if d <= 0.0:
+            return 0.0
+        delta = w.smoothing
+        s = min(d / delta, 1.0)
+        ramp = delta * s * s / 2.0 + max(d - delta, 0.0)
+        sigma = s * s * (3.0 - 2.0 * s)
+        v = x[self._iomega] * self._v_per_omega
+        return side * (w.stiffness * ramp + w.damping * sigma * side * v)
+
+    def _wall_substep(self, x: list[float], u: list[float], load: float) -> list[float]:
+        # Heun on the contact force (second order): a step with the force at the start predicts
+        # the end; the step is redone with the mean of the forces at both ends. Off the wall
+        # both are zero and the prediction is the step.
+        f0 = self.wall_force(x)
+        u[self._ip] = load + f0
+        pred = self._substep(x, u)
+        f1 = self.wall_force(pred)
+        self.contact_force = f1
+        if f0 == 0.0 and f1 == 0.0:
+            return pred
+        u[self._ip] = load + 0.5 * (f0 + f1)
+        return self._substep(x, u)
+
     def _tick(self) -> None:
         c = self.config
         t = self.t
@@ -191,21 +250,22 @@ class SimStage:
             scale = f.friction_scale(t)
             if abs(scale - self._scale) > 1e-3 * self._scale:     # a drift is a fine staircase
                 self._scale = scale
-                p = FrictionChange(0.0, scale).apply(c.params)
-                self._step = make_plant_stepper(self.model, c.dt, c.substeps, p).step_list
+                self._make_steppers(FrictionChange(0.0, scale).apply(c.params))
         wall = f.wall
-        if not self._wall_placed and wall is not None and wall.active(t):
-            placed = wall.placed(self.x[self._ix])
-            self.model = replace(self.model, obstruction=Obstruction(wall=placed))
-            p = FrictionChange(0.0, self._scale).apply(c.params)
-            self._step = make_plant_stepper(self.model, c.dt, c.substeps, p).step_list
-            self._wall_placed = True
+        if wall is not None and self._wall is None and wall.active(t):
+            self._place(wall.placed(self.x[self._ix]))            # a gap wall: placed now
         u = self._u
         u[self._iv] = self._applied_voltage(t)
-        u[self._ip] = f.load(t)
-        if self._iw is not None and wall is not None:
-            u[self._iw] = wall.active(t) if self._wall_placed else 0.0
-        self.x = self._step(self.x, u)
+        load = f.load(t)
+        if self._wall is not None and self._wall.active(t):
+            x = self.x
+            for _ in range(c.substeps):       # the contact force updated at every substep
+                x = self._wall_substep(x, u, load)
+            self.x = x
+        else:
+            self.contact_force = 0.0
+            u[self._ip] = load
+            self.x = self._step(self.x, u)
         self.ticks += 1
 
     # ---------------------------------------------------------------- drive
@@ -296,6 +356,12 @@ class _CurrentFace(_Face):
 class _EStopFace(_Face):
     def pressed(self) -> bool:
         return self._fn()  # type: ignore[no-any-return]
+
+
+def _carriage_per_rotor(p: StageParams) -> float:
+    """Carriage velocity per rotor speed of the rigid drive train [m/rad]: the lead screw's
+    ``r_s tan(lambda)`` over the gear ratio."""
+    return p.r_s * math.tan(p.lam) / p.Kg
 
 
 def sim_backend(config: SimConfig | None = None) -> Backend:
