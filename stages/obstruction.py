@@ -291,11 +291,15 @@ def close_contact(system: ODESystem, name: str = "wall", side: int = 1) -> ODESy
     sig = system.input_symbols[system.input_index(f"{name}.contact")]
     d = side * (x - par["position"])
     sub = {sig: _contact(d, par["smoothing"])}
-    closed = dataclasses.replace(
-        system, inputs=tuple(u for u in system.inputs if u.symbol != sig),
-        rhs=tuple(e.xreplace(sub) for e in system.rhs),
-        outputs=tuple(dataclasses.replace(o, expr=o.expr.xreplace(sub)) for o in system.outputs),
-        bond_values=tuple((e.xreplace(sub), f.xreplace(sub)) for e, f in system.bond_values))
+    # unevaluated: re-evaluating every Min/Max above the substituted indicator (the lead
+    # screw's efficiency switches) costs 10-20 s of sympy and changes no value
+    with sympy.evaluate(False):
+        closed = dataclasses.replace(
+            system, inputs=tuple(u for u in system.inputs if u.symbol != sig),
+            rhs=tuple(e.xreplace(sub) for e in system.rhs),
+            outputs=tuple(dataclasses.replace(o, expr=o.expr.xreplace(sub))
+                          for o in system.outputs),
+            bond_values=tuple((e.xreplace(sub), f.xreplace(sub)) for e, f in system.bond_values))
     v = sympy.Symbol("v")
     rate = dict(zip(system.state_symbols, system.rhs))[x]     # dq/dt: the carriage velocity
     force = gate * side * (par["stiffness"] * _ramp(d, par["smoothing"])
