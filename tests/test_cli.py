@@ -119,6 +119,20 @@ def test_failures_are_one_line_in_a_subprocess(tmp_path: Path) -> None:
     assert list(tmp_path.iterdir()) == []
 
 
+def _sigint_disposition(pid: int) -> str:
+    """``"caught"``, ``"ignored"`` or ``"default"``: how process ``pid`` takes SIGINT now (Linux
+    /proc; ``"caught"`` where there is no /proc, the readiness then rests on the work folder)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return "caught"
+    masks = {k: int(v, 16) for k, v in (ln.split(":") for ln in status.splitlines()
+                                         if ln.startswith(("SigCgt", "SigIgn")))}
+    bit = 1 << (signal.SIGINT - 1)
+    return "caught" if masks["SigCgt"] & bit else "ignored" if masks["SigIgn"] & bit else \
+        "default"
+
+
 def test_ctrl_c_leaves_nothing_half_written(tmp_path: Path) -> None:
     out = tmp_path / "rep"
     # without the compiled plant (base-only install) a CodegenWarning goes to stderr too
@@ -126,17 +140,26 @@ def test_ctrl_c_leaves_nothing_half_written(tmp_path: Path) -> None:
     proc = subprocess.Popen([*EXE, "reproduce", "--out", str(out), "--quiet"], cwd=tmp_path,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and not any(
-                p.name.startswith(".rep.") for p in tmp_path.iterdir()):
-            time.sleep(0.2)
-        time.sleep(1.0)   # inside the work
+        # Ready when the command is inside its work: its temporary output folder exists (made
+        # inside main(), whose handlers turn Ctrl-C into exit 130) and the process catches
+        # SIGINT. Before that, a SIGINT lands in the interpreter's start-up or the package
+        # imports, where no handler can answer it and the process dies by the signal (-2):
+        # never send it there; a start-up slower than the limit fails the test by name.
+        deadline = time.monotonic() + 300
+        while not (any(p.name.startswith(".rep.") for p in tmp_path.iterdir())
+                   and _sigint_disposition(proc.pid) == "caught"):
+            if proc.poll() is not None or time.monotonic() > deadline:
+                pytest.fail(f"stage-twin reproduce did not start its work (exit "
+                            f"{proc.poll()}, SIGINT {_sigint_disposition(proc.pid)}) within "
+                            f"300 s")
+            time.sleep(0.05)
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=120)
+        _, err = proc.communicate(timeout=300)
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == EXIT_INTERRUPTED
+            proc.communicate()
+    assert proc.returncode == EXIT_INTERRUPTED, (proc.returncode, err)
     assert "interrupted; nothing was written" in _one_line(err)
     assert list(tmp_path.iterdir()) == []
 
