@@ -20,6 +20,12 @@ a missing or unknown column, a unit of the wrong dimension, a non-numeric or non
 or time that does not increase strictly.
 A column may also be logged in any unit convertible to its own (``time [ms]``, ``voltage
 [mV]``, ``current [mA]``) and is converted on reading (:mod:`stages.units`).
+
+There is one reader, :func:`read_table` (every cell checked, the columns by role); the records
+built on it are :class:`StageLog` (:func:`read_log`, identification) and :class:`SupervisorLog`
+(:func:`read_supervisor_log`: the same format with the ``reference [m]`` column required and
+``mode [-]`` kept, for :mod:`stages.supervisor`); the runtime's own columns are read by
+:func:`stages.runtime.scenario.read_columns`, also through :func:`read_table`.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Mapping
+from typing import Any, Iterable, Mapping
 
 import numpy as np
 
@@ -38,7 +44,8 @@ from .errors import StageError
 from .units import column_scale
 
 __all__ = ["StageLog", "LogFormatError", "read_log", "write_log", "COLUMNS", "MAGIC",
-           "parse_columns"]
+           "parse_columns", "LogTable", "read_table", "SupervisorLog", "read_supervisor_log",
+           "write_supervisor_log"]
 
 MAGIC = "# stage-twin log v1"
 
@@ -162,21 +169,28 @@ def write_log(path: str | os.PathLike[str], log: StageLog) -> Path:
     >>> read_log(p).counts.tolist()
     [0, 3]
     """
-    path = Path(path)
     cols = ["time", "voltage", "counts"] + (["current"] if log.has_current else [])
+    data: list[Iterable[Any]] = [log.t, log.voltage, log.counts]
+    if log.current is not None:
+        data.append(log.current)
+    return _write(path, cols, data, log.metadata)
+
+
+def _write(path: str | os.PathLike[str], cols: list[str], data: list[Iterable[Any]],
+           metadata: Mapping[str, str]) -> Path:
+    """The one writer: magic line, ``# key: value`` metadata, units header, one row per tick
+    (floats by ``repr``, counts and mode as integers)."""
+    path = Path(path)
     buf = io.StringIO()
     buf.write(MAGIC + "\n")
-    for k, v in log.metadata.items():
+    for k, v in metadata.items():
         key = str(k).replace("\n", " ").replace(":", "_")
         buf.write(f"# {key}: {str(v).replace(chr(10), ' ')}\n")
     w = csv.writer(buf, lineterminator="\n")
     w.writerow([f"{c} [{COLUMNS[c][0]}]" for c in cols])
-    data: list[Iterable[object]] = [log.t, log.voltage, log.counts]
-    if log.current is not None:
-        data.append(log.current)
+    ints = [c in ("counts", "mode", "faults") for c in cols]
     for row in zip(*data):
-        w.writerow([repr(float(row[0])), repr(float(row[1])), str(int(row[2]))]
-                   + ([repr(float(row[3]))] if len(row) > 3 else []))
+        w.writerow([str(int(v)) if i else repr(float(v)) for i, v in zip(ints, row)])
     path.write_text(buf.getvalue())
     return path
 
@@ -254,33 +268,62 @@ def _parse_header(cells: list[str], where: str, lineno: int,
     return names
 
 
-def read_log(path: str | os.PathLike[str], *, name: str | None = None,
-             columns: Mapping[str, str] | str | None = None) -> StageLog:
-    """Read a CSV log written by :func:`write_log` or by the hardware logger.
+@dataclass(frozen=True)
+class LogTable:
+    """The checked cells of one log: a float array per column role, in the role's unit.
+
+    Parameters
+    ----------
+    columns : mapping of str to ndarray
+        Role (a key of :data:`COLUMNS`) -> values, in the header's order.
+    metadata : mapping of str to str
+        The ``# key: value`` comments before the header (never evaluated).
+    path : Path
+        The file read.
+    header_line : int
+        Line number of the header (1-based).
+    """
+
+    columns: Mapping[str, np.ndarray]
+    metadata: Mapping[str, str]
+    path: Path
+    header_line: int
+
+
+def read_table(path: str | os.PathLike[str], *,
+               columns: Mapping[str, str] | str | None = None,
+               require: Mapping[str, str] | None = None, use: str = "") -> LogTable:
+    """Read and check every cell of a ``stage-twin log v1`` CSV (the one reader of the project).
 
     Parameters
     ----------
     path : path-like
         The CSV file.
-    name : str, optional
-        Label of the log; default the file name.
     columns : mapping or str, optional
-        Header name of each role in this file, ``{"time": "t", "voltage": "u", "counts":
-        "enc"}`` (or the text form of :func:`parse_columns`); unmapped columns are ignored.
-        Headers without ``[unit]`` are read in the role's default unit (:data:`COLUMNS`).
+        Header name of each role in this file (see :func:`read_log`); unmapped columns are
+        ignored.
+    require : mapping of str to str, optional
+        Optional columns of :data:`COLUMNS` that this reader needs, each with the reason told
+        when it is missing (``{"reference": "the supervisor compares ..."}``).
+    use : str
+        What the log is read for, added to the message about a non-finite cell.
+
+    Returns
+    -------
+    LogTable
+
+    Raises
+    ------
+    LogFormatError
+        For the first problem found, naming the file, line and column and the fix.
 
     Examples
     --------
     >>> import tempfile, pathlib
     >>> f = pathlib.Path(tempfile.mkdtemp()) / "run.csv"
-    >>> _ = f.write_text("t,u,enc,temp\\n0,24,0,20\\n0.001,24,3,20\\n")
-    >>> read_log(f, columns="time=t,voltage=u,counts=enc").counts.tolist()
-    [0, 3]
-
-    Raises
-    ------
-    LogFormatError
-        For the first problem found, naming the line and column.
+    >>> _ = f.write_text("time [ms],voltage [V],counts [-]\\n0,24,0\\n1,24,3\\n")
+    >>> read_table(f).columns["time"].tolist()
+    [0.0, 0.001]
     """
     path = Path(path)
     where = str(path)
@@ -311,6 +354,10 @@ def read_log(path: str | os.PathLike[str], *, name: str | None = None,
         if header is None:
             header = _parse_header(row, where, lineno, columns, scales)
             header_line = lineno
+            for role, why in (require or {}).items():
+                if role not in header:
+                    raise LogFormatError(f"{where}:{lineno}: no '{role} [{COLUMNS[role][0]}]' "
+                                         f"column; {why}")
             cols = {c: [] for c in header if c is not None}
             continue
         if len(row) != len(header):
@@ -326,7 +373,7 @@ def read_log(path: str | os.PathLike[str], *, name: str | None = None,
                                      "not a number") from None
             if not math.isfinite(val):
                 raise LogFormatError(f"{where}:{lineno}: column {j} ({cname}) is {cell.strip()}; "
-                                     "remove or repair the sample")
+                                     "remove or repair the sample" + (f" ({use})" if use else ""))
             if cname == "counts" and val != round(val):
                 raise LogFormatError(f"{where}:{lineno}: column {j} (counts) holds {cell!r}, not "
                                      "an integer; log raw encoder counts")
@@ -340,6 +387,177 @@ def read_log(path: str | os.PathLike[str], *, name: str | None = None,
                              "columns, e.g. 'time [s],voltage [V],counts [-]'")
     if len(cols["time"]) < 2:
         raise LogFormatError(f"{where}: {len(cols['time'])} data line(s); a log needs at least 2")
-    arr = {c: np.array(v) * scales.get(c, 1.0) for c, v in cols.items()}
-    return StageLog(arr["time"], arr["voltage"], arr["counts"], arr.get("current"), meta,
-                    name or path.name)
+    return LogTable({c: np.array(v) * scales.get(c, 1.0) for c, v in cols.items()}, meta, path,
+                    header_line)
+
+
+def read_log(path: str | os.PathLike[str], *, name: str | None = None,
+             columns: Mapping[str, str] | str | None = None) -> StageLog:
+    """Read a CSV log written by :func:`write_log` or by the hardware logger.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV file.
+    name : str, optional
+        Label of the log; default the file name.
+    columns : mapping or str, optional
+        Header name of each role in this file, ``{"time": "t", "voltage": "u", "counts":
+        "enc"}`` (or the text form of :func:`parse_columns`); unmapped columns are ignored.
+        Headers without ``[unit]`` are read in the role's default unit (:data:`COLUMNS`).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "run.csv"
+    >>> _ = f.write_text("t,u,enc,temp\\n0,24,0,20\\n0.001,24,3,20\\n")
+    >>> read_log(f, columns="time=t,voltage=u,counts=enc").counts.tolist()
+    [0, 3]
+
+    Raises
+    ------
+    LogFormatError
+        For the first problem found, naming the line and column.
+    """
+    tab = read_table(path, columns=columns)
+    arr = tab.columns
+    return StageLog(arr["time"], arr["voltage"], arr["counts"], arr.get("current"),
+                    tab.metadata, name or tab.path.name)
+
+
+# ---------------------------------------------------------------- closed-loop logs (supervisor)
+#: why the supervisor needs the reference column
+_WHY_REFERENCE = ("the supervisor compares the run with its twin along the reference, so log "
+                  "the reference position of every tick as 'reference [m]'")
+
+
+@dataclass(frozen=True)
+class SupervisorLog:
+    """One closed-loop run (arrays of one value per tick).
+
+    Parameters
+    ----------
+    t : array_like
+        Tick times [s], strictly increasing.
+    voltage : array_like
+        Voltage applied over ``[t_k, t_k + dt)`` [V].
+    counts : array_like of int
+        Encoder counts [-].
+    reference : array_like
+        Reference position [m].
+    current : array_like, optional
+        Motor current [A].
+    mode : array_like, optional
+        Controller mode (0 stiff, 1 soft, 2 stop) [-].
+    name : str
+        Label (the file name when read).
+
+    Examples
+    --------
+    >>> log = SupervisorLog([0.0, 0.001, 0.002], [1.0, 2.0, 0.0], [0, 1, 3], [0.0, 0.0, 1e-6])
+    >>> log.applied.tolist()             # held over the tick that ended at each sample [V]
+    [0.0, 1.0, 2.0]
+    """
+
+    t: Any
+    voltage: Any
+    counts: Any
+    reference: Any
+    current: Any = None
+    mode: Any = None
+    name: str = "log"
+
+    def __post_init__(self) -> None:
+        cols: dict[str, Any] = {}
+        for label in ("t", "voltage", "counts", "reference", "current", "mode"):
+            v = getattr(self, label)
+            if v is None:
+                continue
+            a = np.asarray(v, dtype=float).reshape(-1)
+            if cols and a.size != cols["t"].size:
+                raise LogFormatError(f"log {self.name!r}: {label} has {a.size} samples but time "
+                                     f"has {cols['t'].size}; give one value per tick")
+            bad = np.flatnonzero(~np.isfinite(a))
+            if bad.size:
+                raise LogFormatError(f"log {self.name!r}: {label} sample {int(bad[0])} is "
+                                     f"{a[bad[0]]}; remove or repair the sample")
+            a.setflags(write=False)
+            cols[label] = a
+        if cols["t"].size < 2:
+            raise LogFormatError(f"log {self.name!r}: needs at least 2 samples")
+        if np.any(np.diff(cols["t"]) <= 0):
+            k = int(np.flatnonzero(np.diff(cols["t"]) <= 0)[0]) + 1
+            raise LogFormatError(f"log {self.name!r}: time must increase strictly (sample {k})")
+        if np.any(cols["counts"] != np.round(cols["counts"])):
+            k = int(np.flatnonzero(cols["counts"] != np.round(cols["counts"]))[0])
+            raise LogFormatError(f"log {self.name!r}: counts sample {k} is not an integer; log "
+                                 "raw encoder counts")
+        for label, arr in cols.items():
+            object.__setattr__(self, label, arr)
+
+    @property
+    def n(self) -> int:
+        """Number of ticks."""
+        return int(self.t.size)
+
+    @property
+    def dt(self) -> float:
+        """Median tick [s]."""
+        return float(np.median(np.diff(self.t)))
+
+    @property
+    def duration(self) -> float:
+        """Length of the log [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def applied(self) -> np.ndarray:
+        """Voltage applied over the tick that ended at each sample [V] (0 before the first)."""
+        return np.concatenate([[0.0], self.voltage[:-1]])
+
+
+def write_supervisor_log(path: str | os.PathLike[str], log: SupervisorLog,
+                         metadata: Mapping[str, str] | None = None) -> Path:
+    """Write ``log`` as a ``stage-twin log v1`` CSV with the reference (and mode) columns.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> log = SupervisorLog([0.0, 0.001], [0.0, 1.0], [0, 1], [0.0, 1e-6])
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "run.csv"
+    >>> read_supervisor_log(write_supervisor_log(p, log)).reference.tolist()
+    [0.0, 1e-06]
+    """
+    names = ["time", "voltage", "counts", "reference"] + (
+        ["current"] if log.current is not None else []) + (
+        ["mode"] if log.mode is not None else [])
+    return _write(path, names, [getattr(log, "t" if c == "time" else c) for c in names],
+                  metadata or {})
+
+
+def read_supervisor_log(path: str | os.PathLike[str]) -> SupervisorLog:
+    """Read a closed-loop log: the ``stage-twin log v1`` columns with ``reference [m]`` required
+    and ``mode [-]`` (0 stiff, 1 soft, 2 stop) kept; ``voltage`` at row ``k`` is the voltage
+    applied over ``[t_k, t_k + dt)``, as :func:`stages.run_closed_loop` and the runtime record it.
+
+    Raises
+    ------
+    LogFormatError
+        For the first problem, naming the file, line and column and the fix (no reference
+        column, a non-finite cell, a non-integer count, time not increasing).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "run.csv"
+    >>> _ = f.write_text("time [s],voltage [V],counts [-]\\n0,0,0\\n0.001,1,0\\n")
+    >>> read_supervisor_log(f)
+    Traceback (most recent call last):
+    ...
+    stages.logs.LogFormatError: ...run.csv:1: no 'reference [m]' column; the supervisor ...
+    """
+    tab = read_table(path, require={"reference": _WHY_REFERENCE},
+                     use="the supervisor cannot be fitted or replayed on it")
+    c = tab.columns
+    return SupervisorLog(c["time"], c["voltage"], c["counts"], c["reference"], c.get("current"),
+                         c.get("mode"), tab.path.name)

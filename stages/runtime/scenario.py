@@ -18,7 +18,6 @@ Examples
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +28,7 @@ import numpy as np
 from ..control import Chirp, PDController, Reference, Sine, Step, Trapezoid
 from ..errors import StageError
 from ..faults import WallFault
+from ..logs import read_table
 from ..obstruction import Wall
 from ..reproduce_supervisor import AMPLITUDE, K_SOFT, K_STIFF, T_HIT
 from .errors import RuntimeConfigError
@@ -134,14 +134,12 @@ class Fig8:
 
 
 def read_columns(path: str | Path) -> dict[str, np.ndarray]:
-    """All columns of a runtime log by name (units dropped), as float arrays."""
-    with open(path, newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
-    if len(rows) < 2:
-        raise RuntimeConfigError(f"{path}: no data rows")
-    names = [c.split("[")[0].strip() for c in rows[0]]
-    data = np.array(rows[1:], dtype=float)
-    return {n: data[:, i] for i, n in enumerate(names)}
+    """All columns of a runtime log by name (units dropped), as float arrays.
+
+    Read by the project's one log reader, :func:`stages.logs.read_table` (every cell checked;
+    a malformed log raises :class:`~stages.logs.LogFormatError` naming the line and column).
+    """
+    return dict(read_table(path).columns)
 
 
 @dataclass(frozen=True)
