@@ -13,6 +13,10 @@ A separate program (process) standing in for the hardware, for tests and demos:
   fake counter (starting at ``--count0``, e.g. just below 2**32 to cross the wrap).
 
 The stage is :class:`~stages.runtime.backends.sim.SimStage` (true parameters, real time).
+Its time follows the wall clock but never leaps: when the emulator itself is starved of CPU
+(a loaded machine), the plant is held for the time it lost instead of catching up in one burst
+(at most :data:`CATCH_UP` of plant time per step). A real counter never leaps either; a burst
+would read as an impossible encoder jump or overspeed to the loop's safety checks.
 
 Usage::
 
@@ -35,7 +39,24 @@ from .backends.protocol import (COMMAND, FLAG_DEADMAN, FLAG_DRIVER_FAULT, STATUS
                                 encode, pack_status, unpack_command)
 from .backends.sim import SimConfig, SimStage
 from .backends.sysfs import SysfsAttr
-from .interfaces import MonotonicClock
+from .interfaces import MonotonicClock, VirtualClock
+
+#: The most plant time one emulator step adds [s] (the sysfs mode adds exactly one tick).
+CATCH_UP = 2e-3
+
+
+class _Paced:
+    """Plant time that follows ``wall`` by at most :data:`CATCH_UP` per :meth:`step`."""
+
+    def __init__(self, wall: MonotonicClock) -> None:
+        self.wall = wall
+        self.plant = VirtualClock()
+        self._last = wall.now()
+
+    def step(self) -> None:
+        now = self.wall.now()
+        self.plant.advance(min(max(now - self._last, 0.0), CATCH_UP))
+        self._last = now
 
 __all__ = ["serve_serial", "serve_sysfs", "main"]
 
@@ -48,10 +69,11 @@ def _first_int(text: str) -> int:
 
 
 def serve_serial(master: int, stage: SimStage, *, duration: float, deadman: float = 0.05,
-                 corrupt_every: int = 0, drop_every: int = 0, silent_after: float | None = None
-                 ) -> None:
-    """Answer commands on the pty ``master`` until ``duration`` [s] has passed."""
-    clock = stage.clock
+                 corrupt_every: int = 0, drop_every: int = 0, silent_after: float | None = None,
+                 paced: _Paced | None = None) -> None:
+    """Answer commands on the pty ``master`` until ``duration`` [s] has passed (the dead-man on
+    the wall clock; with ``paced``, the plant's clock is stepped before each command)."""
+    clock = stage.clock if paced is None else paced.wall
     parser = FrameParser()
     t0 = clock.now()
     last_cmd = t0
@@ -77,6 +99,8 @@ def serve_serial(master: int, stage: SimStage, *, duration: float, deadman: floa
                 continue
             duty, enable, brake = unpack_command(fr.payload)
             last_cmd = now
+            if paced is not None:
+                paced.step()
             if not enable:
                 tripped = False                # a disabled command clears the latched dead-man
             if not enable or tripped or stage.fault() is not None:
@@ -106,9 +130,12 @@ def serve_serial(master: int, stage: SimStage, *, duration: float, deadman: floa
 
 
 def serve_sysfs(root: Path, stage: SimStage, *, duration: float, count0: int = 0,
-                pwm_dir: Path | None = None, gpios: tuple[int, int] = (48, 49)) -> None:
-    """Couple the fake tree under ``root`` to the stage at 1 kHz for ``duration`` [s]."""
-    clock = stage.clock
+                pwm_dir: Path | None = None, gpios: tuple[int, int] = (48, 49),
+                paced: _Paced | None = None) -> None:
+    """Couple the fake tree under ``root`` to the stage at 1 kHz for ``duration`` [s] (with
+    ``paced``: one plant tick per step, and a step missed by more than 5 ms is skipped, never
+    caught up)."""
+    clock = stage.clock if paced is None else paced.wall
     if pwm_dir is None:
         chips = sorted((root / "sys/class/pwm").glob("pwmchip*/pwm0"))
         if not chips:
@@ -125,6 +152,11 @@ def serve_sysfs(root: Path, stage: SimStage, *, duration: float, count0: int = 0
     k = 0
     while clock.now() - t0 < duration:
         clock.sleep_until(t0 + k * 1e-3)
+        if paced is not None:
+            late = clock.now() - (t0 + k * 1e-3)
+            if late > 5e-3:
+                t0 += late                # skip the missed steps
+            paced.plant.advance(1e-3)
         k += 1
         period = _first_int(period_a.read())
         duty = _first_int(duty_a.read())
@@ -158,18 +190,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     for p in (s, f):
         p.add_argument("--duration", type=float, default=60.0)
     args = ap.parse_args(argv)
-    stage = SimStage(SimConfig(realtime=True, current_noise=0.0), MonotonicClock(0.0))
+    paced = _Paced(MonotonicClock(0.0))
+    stage = SimStage(SimConfig(realtime=True, current_noise=0.0), paced.plant)
     if args.mode == "serial":
         master, slave = os.openpty()
         tty.setraw(master)
         print(f"pty: {os.ttyname(slave)}", flush=True)
         serve_serial(master, stage, duration=args.duration, deadman=args.deadman,
                      corrupt_every=args.corrupt_every, drop_every=args.drop_every,
-                     silent_after=args.silent_after)
+                     silent_after=args.silent_after, paced=paced)
         os.close(slave)
     else:
         print("ready", flush=True)
-        serve_sysfs(Path(args.root), stage, duration=args.duration, count0=args.count0)
+        serve_sysfs(Path(args.root), stage, duration=args.duration, count0=args.count0,
+                    paced=paced)
     time.sleep(0)
     return 0
 
