@@ -137,8 +137,12 @@ def test_ctrl_c_leaves_nothing_half_written(tmp_path: Path) -> None:
     out = tmp_path / "rep"
     # without the compiled plant (base-only install) a CodegenWarning goes to stderr too
     env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONWARNINGS": "ignore"}
+    # A shell's background job (``make test &``, nohup, some CI runners) starts with SIGINT
+    # ignored, which the child would inherit: Python then installs no handler and Ctrl-C does
+    # nothing. The child gets the default disposition back, as a terminal's foreground job has.
     proc = subprocess.Popen([*EXE, "reproduce", "--out", str(out), "--quiet"], cwd=tmp_path,
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         # Ready when the command is inside its work: its temporary output folder exists (made
         # inside main(), whose handlers turn Ctrl-C into exit 130) and the process catches
