@@ -165,8 +165,9 @@ def test_serial_over_a_pty_corrupted_lost_frames_and_a_silent_peer(tmp_path: Pat
         link.read_encoder()
         time.sleep(4.0)
         flags = []
-        for _ in range(10):                                  # some statuses are dropped
-            link.set_duty(0.5)
+        until = time.monotonic() + 10.0        # liveness: a starved emulator answers late
+        while sum(map(bool, flags)) < 3 and time.monotonic() < until:
+            link.set_duty(0.5)                               # some statuses are dropped
             link.read_encoder()
             flags.append(link.status.flags & FLAG_DEADMAN)   # type: ignore[attr-defined]
             time.sleep(2e-3)
