@@ -66,6 +66,8 @@ def hoist(exprs: Sequence[sympy.Expr], params: Iterable[sympy.Symbol], *, prefix
             return e.func(*fixed, *rest, evaluate=False)
         if isinstance(e, sympy.Pow) and const(e.exp) and e.exp.free_symbols:
             return sympy.Pow(rec(e.base), name(e.exp), evaluate=False)
+        if isinstance(e, (sympy.Min, sympy.Max)):  # rebuilt unevaluated: re-evaluating them
+            return e.func(*[rec(a) for a in e.args], evaluate=False)  # compares every pair
         return e.func(*[rec(a) for a in e.args])
 
     rewritten = [rec(sympy.sympify(e, strict=True)) for e in exprs]
