@@ -11,8 +11,15 @@ from __future__ import annotations
 from typing import Iterable, Sequence
 
 import sympy
+from sympy.core.function import Application
+from sympy.logic.boolalg import BooleanFunction
 
 __all__ = ["hoist"]
+
+#: Node types whose free symbols are the union of their arguments' (no bound variables).
+_UNION_NODES = (sympy.Add, sympy.Mul, sympy.Pow, Application, sympy.Piecewise,
+                sympy.functions.elementary.piecewise.ExprCondPair, sympy.core.relational.Relational,
+                BooleanFunction)
 
 
 def hoist(exprs: Sequence[sympy.Expr], params: Iterable[sympy.Symbol], *, prefix: str = "q_"
@@ -47,8 +54,22 @@ def hoist(exprs: Sequence[sympy.Expr], params: Iterable[sympy.Symbol], *, prefix
             table[e] = got
         return got
 
+    # free symbols once per distinct node (sympy recomputes them over the whole subtree at
+    # every call, which made hoisting quadratic in the expression size)
+    seen: dict[sympy.Basic, frozenset[sympy.Basic]] = {}
+
+    def free(e: sympy.Basic) -> frozenset[sympy.Basic]:
+        got = seen.get(e)
+        if got is None:
+            if isinstance(e, _UNION_NODES):
+                got = frozenset().union(*(free(a) for a in e.args))
+            else:
+                got = frozenset(e.free_symbols)
+            seen[e] = got
+        return got
+
     def const(e: sympy.Expr) -> bool:
-        return e.free_symbols <= pset
+        return free(e) <= pset
 
     def rec(e: sympy.Expr) -> sympy.Expr:
         if e.is_Atom:
@@ -57,14 +78,14 @@ def hoist(exprs: Sequence[sympy.Expr], params: Iterable[sympy.Symbol], *, prefix
             return sympy.Piecewise(*[(rec(c.expr), c.cond if const(c.cond) else rec(c.cond))
                                      for c in e.args])
         if const(e):
-            return name(e) if e.free_symbols else e
+            return name(e) if free(e) else e
         if isinstance(e, (sympy.Add, sympy.Mul)):
             fixed = [a for a in e.args if const(a)]
             rest = [rec(a) for a in e.args if not const(a)]
-            if fixed and any(a.free_symbols for a in fixed):
+            if fixed and any(free(a) for a in fixed):
                 return e.func(name(e.func(*fixed)), *rest, evaluate=False)
             return e.func(*fixed, *rest, evaluate=False)
-        if isinstance(e, sympy.Pow) and const(e.exp) and e.exp.free_symbols:
+        if isinstance(e, sympy.Pow) and const(e.exp) and free(e.exp):
             return sympy.Pow(rec(e.base), name(e.exp), evaluate=False)
         if isinstance(e, (sympy.Min, sympy.Max)):  # rebuilt unevaluated: re-evaluating them
             return e.func(*[rec(a) for a in e.args], evaluate=False)  # compares every pair
