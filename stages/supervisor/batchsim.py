@@ -24,7 +24,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -114,7 +114,9 @@ def simulate_batch(params: Sequence[StageParams], reference: np.ndarray, *, dt: 
                    soft_kp: float = 2e4, soft_kd: float = 0.0, side: int = 1,
                    supervisor: Any = None, closed_loop: bool = False, has_current: bool = False,
                    current_noise: float = 0.01, voltage_noise: float = 0.05,
-                   substeps: int = 8, seed: int = 0, record: Sequence[str] = ()) -> BatchRun:
+                   substeps: int = 8, seed: int = 0, record: Sequence[str] = (),
+                   store: bool = True, progress: Callable[[int], None] | None = None,
+                   progress_every: int = 1000, mirror: bool = True) -> BatchRun:
     """Run N closed loops together.
 
     Parameters
@@ -146,8 +148,23 @@ def simulate_batch(params: Sequence[StageParams], reference: np.ndarray, *, dt: 
         Noise seed.
     record : sequence of str
         Supervisor state fields to keep at every tick (in ``extra``, arrays ``(N, n)``).
+    store : bool
+        Keep the trajectories (arrays ``(N, n)``); ``False`` keeps only the last tick (arrays
+        ``(N, 1)``, and the supervisor's final state): long nominal batches in little memory.
+    progress : callable, optional
+        Called with the number of ticks advanced since the last call, every
+        ``progress_every`` ticks and at the end (a progress bar's ``update``).
+    progress_every : int
+        Ticks between two calls of ``progress``.
+    mirror : bool
+        For ``side = -1``, step the compiled plant of the ``+1`` wall in mirrored coordinates
+        (every state, the voltage and the load negated, the wall position negated, the
+        friction parameters of the two directions swapped; the stage is otherwise symmetric:
+        the efficiencies depend on the direction of the power flow, which the mirror keeps),
+        so that one compiled plant serves both sides; ``False`` compiles the ``-1`` plant.
     """
-    model, be = _plant(side)
+    flip = mirror and side == -1
+    model, be = _plant(1 if flip else side)
     ref = np.atleast_2d(np.asarray(reference, dtype=float))
     N, n = ref.shape
     if len(params) != N:
@@ -178,12 +195,13 @@ def simulate_batch(params: Sequence[StageParams], reference: np.ndarray, *, dt: 
     t = np.arange(n) * dt
     kp_a = np.broadcast_to(np.asarray(kp, dtype=float), (N,))
     kd_a = np.broadcast_to(np.asarray(kd, dtype=float), (N,))
-    pos = np.empty((N, n))
-    cnt = np.empty((N, n))
-    volt = np.zeros((N, n))
-    cur = np.empty((N, n))
-    contact = np.zeros((N, n))
-    modes = np.zeros((N, n))
+    ns = n if store else 1                      # stored columns
+    pos = np.empty((N, ns))
+    cnt = np.empty((N, ns))
+    volt = np.zeros((N, ns))
+    cur = np.empty((N, ns))
+    contact = np.zeros((N, ns))
+    modes = np.zeros((N, ns))
     e_prev = np.full(N, np.nan)
     pending = np.zeros(N)
     stuck_val = np.full(N, np.nan)
@@ -193,11 +211,21 @@ def simulate_batch(params: Sequence[StageParams], reference: np.ndarray, *, dt: 
         c0 = np.floor(X[:, 2] * cpm + 1e-9)
         sup_state = supervisor.init(x0=c0 / cpm, c0=c0)
     mode = np.zeros(N)
-    rec = {f: np.zeros((N, n)) for f in record}
+    rec = {f: np.zeros((N, ns)) for f in record}
+    reported = 0
     fr_kind = (kinds == "friction") | (kinds == "friction_drift")
+    if flip:
+        swap = np.arange(P.shape[1])
+        for a in ("Fc", "Fs", "vs", "b"):
+            ip, ineg = names.index(fnames[f"{a}_pos"]), names.index(fnames[f"{a}_neg"])
+            swap[ip], swap[ineg] = ineg, ip
     for k in range(n):
         tk = t[k]
+        j = k if store else 0
         x = X[:, 2]
+        if progress is not None and k - reported >= progress_every:
+            progress(k - reported)
+            reported = k
         # faults that change the plant at this tick
         on = tk >= t_on
         newwall = wall & (np.abs(tk - t_on) < 0.5 * dt)
@@ -220,19 +248,19 @@ def simulate_batch(params: Sequence[StageParams], reference: np.ndarray, *, dt: 
         first = stk & np.isnan(stuck_val)
         stuck_val[first] = c[first]
         c[stk] = stuck_val[stk]
-        pos[:, k], cnt[:, k] = x, c
-        cur[:, k] = X[:, 0]
+        pos[:, j], cnt[:, j] = x, c
+        cur[:, j] = X[:, 0]
         pen = side * (x - P[:, iwp])
         gate = wall & on & (tk < t_off)
-        contact[:, k] = np.where(gate & (pen > 0), P[:, iwk] * np.maximum(pen, 0.0), 0.0)
+        contact[:, j] = np.where(gate & (pen > 0), P[:, iwk] * np.maximum(pen, 0.0), 0.0)
         i_meas = X[:, 0] + current_noise * rng.standard_normal(N)
         if supervisor is not None:
             sup_state = supervisor.step(sup_state, tk, c, applied_prev,
                                         i_meas if has_current else None)
             mode = sup_state.mode
             for f, arr in rec.items():
-                arr[:, k] = getattr(sup_state, f)
-        modes[:, k] = mode
+                arr[:, j] = getattr(sup_state, f)
+        modes[:, j] = mode
         # controller: PD on the counts, one-tick delay, saturated at 24 V
         e = ref[:, k] - c / cpm
         soft = closed_loop & (mode == 1.0)
@@ -244,7 +272,7 @@ def simulate_batch(params: Sequence[StageParams], reference: np.ndarray, *, dt: 
             u = np.where(mode == 2.0, 0.0, u)
         e_prev = e
         v_cmd, pending = pending, u
-        volt[:, k] = v_cmd
+        volt[:, j] = v_cmd
         applied_prev = v_cmd
         # the bridge: supply sag, failed direction, noise
         v_out = v_cmd + voltage_noise * rng.standard_normal(N)
@@ -257,6 +285,14 @@ def simulate_batch(params: Sequence[StageParams], reference: np.ndarray, *, dt: 
         U[:, 0] = v_out
         U[:, 1] = np.where((kinds == "load") & on, size, 0.0)
         U[:, 2] = gate
-        X = be.step_batch(X, U, P, dt=dt, substeps=substeps)
-    return BatchRun(t, ref, pos, cnt, volt, cur, contact, modes,
+        if flip:                                    # the +1 plant in mirrored coordinates
+            Pm = P[:, swap]
+            Pm[:, iwp] = -P[:, iwp]
+            U[:, :2] = -U[:, :2]
+            X = -be.step_batch(-X, U, Pm, dt=dt, substeps=substeps)
+        else:
+            X = be.step_batch(X, U, P, dt=dt, substeps=substeps)
+    if progress is not None:
+        progress(n - reported)
+    return BatchRun(t if store else t[-1:], ref if store else ref[:, -1:], pos, cnt, volt, cur, contact, modes,
                     {"supervisor_state": sup_state, **rec})

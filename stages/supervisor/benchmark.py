@@ -20,8 +20,8 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -171,7 +171,8 @@ class FaultResult:
     klass: list[str]           # class 100 ms after the detection
     peak_force: np.ndarray     # largest contact force after the onset [N]
     saturated: np.ndarray      # time at |V| >= 23.9 V after the onset [s]
-    adapt_error: np.ndarray    # friction runs: relative error of the adapted friction 2 s on
+    adapt_error: np.ndarray    # friction runs: relative error of the adapted change 2 s on
+    adapt_total: np.ndarray = field(default_factory=lambda: np.zeros(0))  # ... of the whole
 
 
 def _true_friction(p: StageParams, v: np.ndarray) -> np.ndarray:
@@ -189,9 +190,11 @@ def fault_runs(cfg: SupervisorConfig, unit: StageParams, kind: str, size_index: 
 
 def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[str, int]],
                 runs: int, *, has_current: bool, duration: float = 3.0, side: int | None = None,
-                seed: int = 0) -> list[FaultResult]:
+                seed: int = 0, progress: Callable[[int], None] | None = None
+                ) -> list[FaultResult]:
     """``runs`` closed-loop runs of each ``(kind, size index)`` case on one unit, all in one
-    batch (walls block the motion towards ``side``, drawn at random when ``None``)."""
+    batch (walls block the motion towards ``side``, drawn at random when ``None``;
+    ``progress`` is called with the run-ticks done, see :func:`.batchsim.simulate_batch`)."""
     rng = np.random.default_rng(seed)
     n = int(round(duration / 1e-3))
     side = int(rng.choice([-1, 1])) if side is None else side
@@ -200,7 +203,8 @@ def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[
     out = simulate_batch([unit] * N, ref, faults=faults, side=side,
                          supervisor=BatchSupervisor(cfg), closed_loop=True,
                          has_current=has_current, seed=seed,
-                         record=("fault", "n_det", "t_det", "ap", "an", "bp", "bn", "vh"))
+                         record=("fault", "n_det", "t_det", "ap", "an", "bp", "bn", "vh"),
+                         progress=None if progress is None else (lambda k: progress(k * N)))
     ex = out.extra
     onsets = np.array([s.t_on for s in faults])
     k_on = np.round(onsets / 1e-3).astype(int)
@@ -213,6 +217,7 @@ def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[
         peak = np.zeros(runs)
         sat = np.zeros(runs)
         adapt = np.full(runs, np.nan)
+        adapt_w = np.full(runs, np.nan)
         for i, r in enumerate(rows):
             k0 = k_on[r]
             early[i] = ex["n_det"][r, k0 - 1]
@@ -233,8 +238,9 @@ def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[
             peak[i] = float(np.max(out.contact[r, k0:]))
             sat[i] = float(np.sum(np.abs(out.voltage[r, k0:]) >= 23.9)) * 1e-3
             if kind == "friction" and CATALOGUE[kind][si] == 1.5 and k0 + 2000 < n:
-                adapt[i] = _adapt_error(cfg, unit, ex, r, k0)
-        results.append(FaultResult(kind, si, has_current, delay, early, klass, peak, sat, adapt))
+                adapt[i], adapt_w[i] = _adapt_error(cfg, unit, ex, r, k0)
+        results.append(FaultResult(kind, si, has_current, delay, early, klass, peak, sat, adapt,
+                                   adapt_w))
     return results
 
 
@@ -268,9 +274,17 @@ def fault_specs(rng: np.random.Generator, cases: Sequence[tuple[str, int]], runs
 
 
 def _adapt_error(cfg: SupervisorConfig, unit: StageParams, ex: dict[str, Any], r: int,
-                 k0: int) -> float:
-    """Relative error of the adapted friction 1.8-2 s after a 1.5x change, against the unit's
-    new friction at the same velocity (in the twin's force scale)."""
+                 k0: int) -> tuple[float, float]:
+    """Errors of the adapted friction 1.8-2 s after a 1.5x change, medians over the moving
+    ticks of that window [-]:
+
+    * of the *change*: the change of the adapted offsets since the onset against the unit's
+      added friction ``0.5 F(v)`` at the same velocity (in the twin's force scale), over the
+      new friction ``1.5 F(v)``;
+    * of the *whole* adapted friction: the twin's law plus its adapted offsets, back in the
+      unit's force scale (``M_unit / M_twin``) less the unit's back-EMF damping, against the
+      unit's new friction ``1.5 F(v)`` (this one also carries the fit's own error).
+    """
     k2 = k0 + 2000
     w = slice(k2 - 200, k2)
     v = ex["vh"][r, w]
@@ -279,9 +293,20 @@ def _adapt_error(cfg: SupervisorConfig, unit: StageParams, ex: dict[str, Any], r
                   ex["an"][r, w] - ex["an"][r, k0 - 1] + (ex["bn"][r, w] - ex["bn"][r, k0 - 1]) * v)
     moving = np.abs(v) > 2e-4
     if moving.sum() <= 20:
-        return math.nan
-    F0 = _true_friction(unit, v) * cfg.twin.M / _unit_mass(unit)
-    return float(np.median(np.abs(da[moving] - 0.5 * F0[moving]) / (1.5 * F0[moving])))
+        return math.nan, math.nan
+    tw = cfg.twin
+    scale = _unit_mass(unit) / tw.M
+    F0 = _true_friction(unit, v) * tw.M / _unit_mass(unit)
+    change = float(np.median(np.abs(da[moving] - 0.5 * F0[moving]) / (1.5 * F0[moving])))
+    sg = np.tanh(v / tw.v_reg)
+    wp, wn = 0.5 + 0.5 * sg, 0.5 - 0.5 * sg
+    Ft = (np.asarray(tw.friction(v)) + sg * wp * ex["ap"][r, w] + v * wp * ex["bp"][r, w]
+          + sg * wn * ex["an"][r, w] + v * wn * ex["bn"][r, w])
+    N = unit.Kg / unit.screw_ratio
+    ce = unit.Ka * unit.Kb * N * N * unit.eta_g * unit.xi / unit.R
+    Fu = np.asarray(unit.friction_law().smooth(v, unit.v_reg))
+    whole = np.abs(Ft * scale - ce * v - 1.5 * Fu)[moving] / (1.5 * np.abs(Fu[moving]))
+    return change, float(np.median(whole))
 
 
 def _unit_mass(p: StageParams) -> float:
@@ -290,13 +315,17 @@ def _unit_mass(p: StageParams) -> float:
 
 
 def nominal_runs(cfg: SupervisorConfig, unit: StageParams, runs: int, duration: float, *,
-                 has_current: bool = False, seed: int = 0) -> tuple[float, int]:
-    """Nominal runs of one unit: simulated seconds and false alarms."""
+                 has_current: bool = False, seed: int = 0,
+                 progress: Callable[[int], None] | None = None) -> tuple[float, int]:
+    """Nominal runs of one unit: simulated seconds and false alarms (only the supervisor's
+    final state is kept, so long batches need little memory; ``progress`` is called with the
+    run-ticks done)."""
     rng = np.random.default_rng(seed)
     n = int(round(duration / 1e-3))
     out = simulate_batch([unit] * runs, trajectories(rng, runs, n),
                          supervisor=BatchSupervisor(cfg), closed_loop=True,
-                         has_current=has_current, seed=seed)
+                         has_current=has_current, seed=seed, store=False,
+                         progress=None if progress is None else (lambda k: progress(k * runs)))
     return runs * duration, int(np.sum(out.extra["supervisor_state"].n_det))
 
 
@@ -318,5 +347,7 @@ def summarize(results: Sequence[FaultResult]) -> dict[str, Any]:
             "peak_force_N": float(np.median(r.peak_force)),
             "saturated_s": float(np.median(r.saturated)),
             "adapt_error": float(np.nanmedian(r.adapt_error)) if np.any(
-                np.isfinite(r.adapt_error)) else math.nan}
+                np.isfinite(r.adapt_error)) else math.nan,
+            "adapt_error_whole": float(np.nanmedian(r.adapt_total)) if np.any(
+                np.isfinite(r.adapt_total)) else math.nan}
     return table
