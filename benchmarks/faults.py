@@ -40,7 +40,8 @@ from _common import machine_meta  # noqa: E402
 
 from stages import Measurement  # noqa: E402
 from stages.supervisor import TwinSupervisor  # noqa: E402
-from stages.supervisor.benchmark import (ABRUPT, CATALOGUE, EXPECTED, FaultResult,  # noqa: E402
+from stages.supervisor.benchmark import (ABRUPT, CATALOGUE, EXPECTED, NO_EFFECT,  # noqa: E402
+                                         FaultResult,
                                          draw_unit, fault_batch, fit_units, nominal_runs,
                                          summarize)
 from stages.supervisor.kernel import FAULT_CODES  # noqa: E402
@@ -242,11 +243,11 @@ def _merge(results: list[FaultResult]) -> list[FaultResult]:
                       and r.current == cur]
                 if not rs:
                     continue
-                merged.append(FaultResult(kind, si, cur, *(np.concatenate(
-                    [getattr(r, f) for r in rs]) for f in ("delay", "early")),
-                    sum((r.klass for r in rs), []),
-                    *(np.concatenate([getattr(r, f) for r in rs])
-                      for f in ("peak_force", "saturated", "adapt_error", "adapt_total"))))
+                arrays = {f: np.concatenate([getattr(r, f) for r in rs])
+                          for f in ("delay", "early", "peak_force", "saturated", "adapt_error",
+                                    "adapt_total")}
+                merged.append(FaultResult(kind, si, cur, klass=sum((r.klass for r in rs), []),
+                                          **arrays))
     return merged
 
 
@@ -262,7 +263,7 @@ def _confusion(merged: list[FaultResult]) -> dict[str, dict[str, dict[str, int]]
                 if r.current != cur or r.kind not in ABRUPT or (r.size_index == 0) != small:
                     continue
                 for k in r.klass:
-                    if k == "no contact":
+                    if k == NO_EFFECT:
                         continue
                     m[EXPECTED[r.kind]][k if k in PREDICTED else "unknown"] += 1
             out[key] = m
@@ -375,8 +376,10 @@ def _plots(out: Path, res: dict[str, Any]) -> None:
     fig, ax = plt.subplots(figsize=(9, 4.5))
     groups = [k for k in CATALOGUE if not k.startswith("encoder")]
     for kind in groups:
-        d = np.sort(np.concatenate([np.asarray(v) for k, v in res["delays_s"].items()
-                                    if k.split("[")[0] == kind and "[0]" not in k] or [[]]))
+        d = np.sort(np.concatenate([np.asarray(v, dtype=float)
+                                    for k, v in res["delays_s"].items()
+                                    if k.split("[")[0] == kind and "[0]" not in k]
+                                   or [np.zeros(0)]))
         if d.size:
             ax.step(d * 1e3, np.arange(1, d.size + 1) / d.size, where="post", label=kind)
     ax.set_xscale("log")

@@ -33,7 +33,7 @@ from .fitting import fit_supervisor
 from .kernel import FAULT_CODES
 from .logio import SupervisorLog
 
-__all__ = ["CATALOGUE", "ABRUPT", "EXPECTED", "draw_unit", "trajectories", "fit_unit", "summarize",
+__all__ = ["CATALOGUE", "ABRUPT", "EXPECTED", "NO_EFFECT", "draw_unit", "trajectories", "fit_unit", "summarize",
            "fit_units", "fault_specs", "fault_runs", "fault_batch", "nominal_runs", "FaultResult"]
 
 #: fault kind -> (sizes small, medium, large); walls are given as stiffness [N/m]
@@ -52,6 +52,9 @@ CATALOGUE: dict[str, tuple[float, float, float]] = {
 #: faults that must be detected (medium and large) and isolated
 ABRUPT = ("wall_hard", "wall_soft", "load", "friction", "encoder_lost", "encoder_spike",
           "encoder_stuck", "supply", "driver")
+#: the outcome of a run where the fault never acted: a wall the carriage never reached, a
+#: dead bridge direction never commanded beyond the breakaway voltage (left out of the table)
+NO_EFFECT = "no effect"
 #: the class each fault should be isolated as
 EXPECTED = {"wall_hard": "obstruction", "wall_soft": "obstruction", "load": "load",
             "friction": "friction", "friction_drift": "friction", "encoder_lost": "encoder",
@@ -207,6 +210,8 @@ def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[
                          progress=None if progress is None else (lambda k: progress(k * N)))
     ex = out.extra
     onsets = np.array([s.t_on for s in faults])
+    tu = _twin_of(unit)                      # breakaway voltages of the unit [V] (-, +)
+    v_break = ((tu.Fc_neg + tu.dS_neg) / tu.G, (tu.Fc_pos + tu.dS_pos) / tu.G)
     k_on = np.round(onsets / 1e-3).astype(int)
     results = []
     for j, (kind, si) in enumerate(cases):
@@ -224,9 +229,16 @@ def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[
             if kind.startswith("wall"):                 # the fault begins at first contact
                 touch = np.flatnonzero(out.contact[r, k0:] > 0.0)
                 if not touch.size:
-                    klass.append("no contact")
+                    klass.append(NO_EFFECT)
                     continue
                 onsets[r] = (k0 + touch[0]) * 1e-3
+            if kind == "driver":            # ... at the first command into the dead direction
+                sgn = faults[r].size        # that would move the healthy carriage
+                into = np.flatnonzero(out.voltage[r, k0:] * sgn >= v_break[sgn > 0])
+                if not into.size:
+                    klass.append(NO_EFFECT)
+                    continue
+                onsets[r] = (k0 + into[0]) * 1e-3
             after = np.flatnonzero(ex["n_det"][r, k0:] > ex["n_det"][r, k0 - 1])
             code = "none"
             if after.size:
@@ -309,9 +321,13 @@ def _adapt_error(cfg: SupervisorConfig, unit: StageParams, ex: dict[str, Any], r
     return change, float(np.median(whole))
 
 
-def _unit_mass(p: StageParams) -> float:
+def _twin_of(p: StageParams) -> Any:
     from .twin import TwinModel
-    return TwinModel.from_params(p).M
+    return TwinModel.from_params(p)
+
+
+def _unit_mass(p: StageParams) -> float:
+    return float(_twin_of(p).M)
 
 
 def nominal_runs(cfg: SupervisorConfig, unit: StageParams, runs: int, duration: float, *,
@@ -335,14 +351,14 @@ def summarize(results: Sequence[FaultResult]) -> dict[str, Any]:
     for r in results:
         key = f"{r.kind}[{r.size_index}]{'+i' if r.current else ''}"
         d = r.delay[np.isfinite(r.delay)]
-        touched = np.array([k != "no contact" for k in r.klass])
+        touched = np.array([k != NO_EFFECT for k in r.klass])
         table[key] = {
             "runs": int(np.sum(touched)),
             "missed": int(np.sum(~np.isfinite(r.delay) & touched)),
             "p50_ms": float(np.median(d) * 1e3) if d.size else math.nan,
             "p95_ms": float(np.quantile(d, 0.95) * 1e3) if d.size else math.nan,
             "isolated_ok": float(np.mean([k == EXPECTED[r.kind] for k in r.klass
-                                          if k != "no contact"])),
+                                          if k != NO_EFFECT])),
             "early": int(np.sum(r.early)),
             "peak_force_N": float(np.median(r.peak_force)),
             "saturated_s": float(np.median(r.saturated)),

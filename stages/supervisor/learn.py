@@ -262,55 +262,63 @@ class _Recorder:
 
 
 def training_set(units: int = 3, runs: int = 6, *, duration: float = 2.5, seed: int = 101,
-                 progress: bool = False) -> dict[bool, tuple[np.ndarray, np.ndarray]]:
-    """Features and labels of simulated faults, by current sensing (see the module doc)."""
+                 progress: bool = False, workers: int = 2
+                 ) -> dict[bool, tuple[np.ndarray, np.ndarray]]:
+    """Features and labels of simulated faults, by current sensing (see the module doc); the
+    batches (one per unit, wall side and sensing) run on ``workers`` forked processes."""
     from .batch import BatchSupervisor
-    from .batchsim import simulate_batch
+    from .batchsim import _plant, simulate_batch
     from .benchmark import ABRUPT, CATALOGUE, EXPECTED, draw_unit, fault_specs, fit_units
     from .kernel import FAULT_CODES
+    from .parallel import fork_map
     rng = np.random.default_rng(seed)
     params = [draw_unit(rng) for _ in range(units)]
+    _plant(1)                        # compiled once, before the workers fork
     cfgs = fit_units(params, seed=seed)
     kinds = [k for k in CATALOGUE if k in ABRUPT or k == "friction_drift"]
     cases = [(k, si) for k in kinds for si in range(3)]
+    jobs = [(cur, side, u, seed * 7919 + done) for done, (cur, side, u) in enumerate(
+        (c, sd, u) for c in (False, True) for sd in (1, -1) for u in range(units))]
+    n = int(round(duration / 1e-3))
+
+    def batch(job: tuple[bool, int, int, int], prog: Any) -> tuple[bool, list[Any], list[Any]]:
+        cur, side, u, s = job
+        ref, faults = fault_specs(np.random.default_rng(s), cases, runs, duration, side)
+        rec = _Recorder()
+        simulate_batch([params[u]] * len(faults), ref, faults=faults, side=side,
+                       supervisor=BatchSupervisor(cfgs[(u, cur)], recorder=rec),
+                       closed_loop=True, has_current=cur, seed=s, store=False,
+                       progress=lambda k: prog(k * len(faults)))
+        rows = np.concatenate(rec.rows) if rec.rows else np.zeros(0, int)
+        td = np.concatenate(rec.t_det) if rec.t_det else np.zeros(0)
+        X = np.concatenate(rec.X) if rec.X else np.zeros((0, 20))
+        seen: set[int] = set()
+        xs, ys = [], []
+        for j in np.argsort(td, kind="stable"):
+            r = int(rows[j])
+            kind = cases[r // runs][0]
+            if r in seen or td[j] < faults[r].t_on:
+                continue
+            seen.add(r)
+            xs.append(X[j])
+            ys.append(np.array(FAULT_CODES.index(EXPECTED[kind]) + 1))
+        return cur, xs, ys
+
+    out = fork_map(batch, jobs, workers=workers, total=len(jobs) * len(cases) * runs * n,
+                   desc="training batches", show=progress)
     data: dict[bool, tuple[list[np.ndarray], list[np.ndarray]]] = {False: ([], []),
                                                                    True: ([], [])}
-    done = 0
-    for cur in (False, True):
-        for side in (1, -1):
-            for u, p in enumerate(params):
-                s = seed * 7919 + done
-                ref, faults = fault_specs(np.random.default_rng(s), cases, runs, duration,
-                                          side)
-                rec = _Recorder()
-                simulate_batch([p] * len(faults), ref, faults=faults, side=side,
-                               supervisor=BatchSupervisor(cfgs[(u, cur)], recorder=rec),
-                               closed_loop=True, has_current=cur, seed=s)
-                rows = np.concatenate(rec.rows) if rec.rows else np.zeros(0, int)
-                td = np.concatenate(rec.t_det) if rec.t_det else np.zeros(0)
-                X = np.concatenate(rec.X) if rec.X else np.zeros((0, 20))
-                seen: set[int] = set()
-                for j in np.argsort(td, kind="stable"):
-                    r = int(rows[j])
-                    kind = cases[r // runs][0]
-                    if r in seen or td[j] < faults[r].t_on:
-                        continue
-                    seen.add(r)
-                    data[cur][0].append(X[j])
-                    data[cur][1].append(np.array(FAULT_CODES.index(EXPECTED[kind]) + 1))
-                done += 1
-                if progress:
-                    print(f"\r  training batches {done}/{4 * units}", end="", file=sys.stderr)
-    if progress:
-        print(file=sys.stderr)
+    for cur, xs, ys in out:
+        data[cur][0].extend(xs)
+        data[cur][1].extend(ys)
     return {c: (np.array(x), np.array(y)) for c, (x, y) in data.items()}
 
 
 def train(units: int = 3, runs: int = 6, *, seed: int = 101, trees: int = 25, depth: int = 10,
-          progress: bool = False) -> Forests:
+          progress: bool = False, workers: int = 2) -> Forests:
     """Simulate the training set and fit both forests (needs scikit-learn)."""
     from .isolation import FEATURES
-    data = training_set(units, runs, seed=seed, progress=progress)
+    data = training_set(units, runs, seed=seed, progress=progress, workers=workers)
     forests = {c: train_forest(X, y, trees=trees, depth=depth, seed=seed)
                for c, (X, y) in data.items()}
     notes = {"units": units, "runs": runs, "seed": seed, "trees": trees, "depth": depth,
@@ -329,9 +337,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=101)
     ap.add_argument("--trees", type=int, default=25)
     ap.add_argument("--depth", type=int, default=10)
+    ap.add_argument("--workers", type=int, default=2, help="processes")
     a = ap.parse_args(argv)
     try:
-        f = train(a.units, a.runs, seed=a.seed, trees=a.trees, depth=a.depth, progress=True)
+        f = train(a.units, a.runs, seed=a.seed, trees=a.trees, depth=a.depth, progress=True,
+                  workers=a.workers)
     except LearnError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
