@@ -25,9 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import multiprocessing as mp
 import os
-import queue
 import sys
 import time
 from pathlib import Path
@@ -67,110 +65,61 @@ def _cost_per_tick(cfg, n: int = 20000) -> tuple[float, float]:  # type: ignore[
 
 
 def _plan(args: argparse.Namespace) -> dict[str, Any]:
-    """What each worker runs: the wall sides of its fault batches, its nominal batches."""
+    """The jobs: one fault batch per (sensing, wall side, unit), nominal batches (half the
+    hours without, half with current sensing); dealt round-robin to the workers."""
     per = max(1, math.ceil(args.runs / (2 * args.units)))   # half the runs on each wall side
     n_nom = max(1, int(round(args.hours * 3600 / args.nominal_run)))
-    # nominal: unit u, sensing, runs; half the hours without, half with current sensing
     half = [(n_nom + 1) // 2, n_nom // 2]
-    nominal = [(i % args.units, bool(i % 2), m) for i, m in enumerate(half) if m > 0]
-    if args.workers == 1:
-        jobs = [{"sides": (1, -1), "nominal": nominal}]
-    else:
-        jobs = [{"sides": (1,), "nominal": nominal[:1]}, {"sides": (-1,), "nominal": nominal[1:]}]
+    jobs: list[tuple[Any, ...]] = [("nominal", i % args.units, bool(i % 2), m, i)
+                                   for i, m in enumerate(half) if m > 0]
+    jobs += [("faults", u, cur, side, (2 * int(cur) + (0 if side == 1 else 1)) * args.units + u)
+             for cur in (False, True) for side in (1, -1) for u in range(args.units)]
     cases = [(kind, si) for kind in CATALOGUE for si in range(3)]
     n = int(round(args.duration / 1e-3))
     ticks_fault = 2 * 2 * args.units * len(cases) * per * n
     ticks_nom = n_nom * int(round(args.nominal_run / 1e-3))
-    ticks_fit = args.units * int(FIT_SECONDS / 1e-3)
     return dict(per=per, jobs=jobs, cases=cases, n_nominal=n_nom,
-                total=ticks_fault + ticks_nom + ticks_fit)
-
-
-def _worker(w: int, job: dict[str, Any], args: argparse.Namespace, units: list[Any],
-            cfgs: dict[tuple[int, bool], Any], cases: list[tuple[str, int]], per: int,
-            out_q: Any, ticks: Any) -> None:
-    """One worker process (forked with the compiled plant loaded): the fault batches of its
-    wall sides, then its nominal batches."""
-    try:
-        def progress(k: int) -> None:
-            with ticks.get_lock():
-                ticks.value += k
-
-        t1 = time.perf_counter()
-        for side in job["sides"]:
-            for cur in (False, True):
-                for u, p in enumerate(units):
-                    idx = (2 * int(cur) + (0 if side == 1 else 1)) * len(units) + u
-                    res = fault_batch(cfgs[(u, cur)], p, cases, per, has_current=cur,
-                                      duration=args.duration, side=side,
-                                      seed=args.seed * 1000 + idx, progress=progress)
-                    out_q.put(("faults", w, res))
-        t2 = time.perf_counter()
-        for i, (u, cur, m) in enumerate(job["nominal"]):
-            secs, alarms = nominal_runs(cfgs[(u, cur)], units[u], m, args.nominal_run,
-                                        has_current=cur, seed=args.seed * 7 + 100 * w + i,
-                                        progress=progress)
-            out_q.put(("nominal", w, (secs, alarms, cur)))
-        out_q.put(("done", w, {"faults": t2 - t1,
-                               "nominal": time.perf_counter() - t2}))
-    except BaseException as exc:                 # report, so that the parent does not hang
-        out_q.put(("error", w, f"{type(exc).__name__}: {exc}"))
+                total=ticks_fault + ticks_nom)
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
     """Run the benchmark as planned; the table, confusion matrix, distributions, summary."""
-    from tqdm import tqdm
+    from stages.supervisor.batchsim import _plant
+    from stages.supervisor.parallel import fork_map
     t_start = time.perf_counter()
     load0 = os.getloadavg()[0]
     rng = np.random.default_rng(args.seed)
     units = [draw_unit(rng) for _ in range(args.units)]
     plan = _plan(args)
-    from stages.supervisor.batchsim import _plant
+    cases, per = plan["cases"], plan["per"]
     if not args.no_progress:
         print("compiling the plant, fitting the units ...", file=sys.stderr)
     _plant(1)        # one compiled plant serves both wall sides (mirrored): before the fork
     t_compile = time.perf_counter() - t_start
     cfgs = fit_units(units, FIT_SECONDS, seed=args.seed)
     t_fit = time.perf_counter() - t_start - t_compile
-    ctx = mp.get_context("fork")
-    out_q = ctx.Queue()
-    ticks = ctx.Value("d", float(len(units) * int(FIT_SECONDS / 1e-3)))
-    procs = [ctx.Process(target=_worker, args=(w, job, args, units, cfgs, plan["cases"],
-                                                plan["per"], out_q, ticks), daemon=True)
-             for w, job in enumerate(plan["jobs"])]
-    for pr in procs:
-        pr.start()
-    results: list[FaultResult] = []
-    nominal: list[tuple[float, int, bool]] = []
-    timings: dict[int, dict[str, float]] = {}
-    loads = []
-    bar = tqdm(total=plan["total"], unit="run-tick", unit_scale=True, disable=args.no_progress,
-               desc="fault benchmark", file=sys.stderr, smoothing=0.05)
-    try:
-        while len(timings) < len(procs):
-            try:
-                kind, w, payload = out_q.get(timeout=1.0)
-            except queue.Empty:
-                kind = ""
-                if not any(pr.is_alive() for pr in procs) and out_q.empty():
-                    raise RuntimeError("a benchmark worker died without a report")
-            if kind == "error":
-                raise RuntimeError(f"benchmark worker {w}: {payload}")
-            if kind == "faults":
-                results += payload
-            elif kind == "nominal":
-                nominal.append(payload)
-            elif kind == "done":
-                timings[w] = payload
-            loads.append(os.getloadavg()[0])
-            bar.n = min(int(ticks.value), plan["total"])
-            bar.refresh()
-    finally:
-        bar.close()
-        for pr in procs:
-            if pr.is_alive():
-                pr.terminate()
-            pr.join()
+
+    def job(j: tuple[Any, ...], progress: Any) -> tuple[Any, ...]:
+        c0 = time.process_time()
+        if j[0] == "faults":
+            _, u, cur, side, idx = j
+            out: Any = fault_batch(cfgs[(u, cur)], units[u], cases, per, has_current=cur,
+                                   duration=args.duration, side=side,
+                                   seed=args.seed * 1000 + idx, progress=progress)
+        else:
+            _, u, cur, m, i = j
+            out = (*nominal_runs(cfgs[(u, cur)], units[u], m, args.nominal_run,
+                                 has_current=cur, seed=args.seed * 7 + 100 * i,
+                                 progress=progress), cur)
+        return j[0], out, time.process_time() - c0, os.getloadavg()[0]
+
+    done = fork_map(job, plan["jobs"], workers=args.workers, total=float(plan["total"]),
+                    desc="fault benchmark", show=not args.no_progress)
+    results: list[FaultResult] = [r for kind, out, _, _ in done if kind == "faults" for r in out]
+    nominal: list[tuple[float, int, bool]] = [out for kind, out, _, _ in done
+                                              if kind == "nominal"]
+    cpu = {k: sum(c for kk, _, c, _ in done if kk == k) for k in ("faults", "nominal")}
+    loads = [ld for *_, ld in done]
     t_runs = time.perf_counter() - t_start
     merged = _merge(results)
     table = summarize(merged)
@@ -223,10 +172,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "wall time [s]": time.perf_counter() - t_start,
         "compile / fit / runs (all workers) [s]": [t_compile, t_fit,
                                                    t_runs - t_compile - t_fit],
-        "load at start / mean during / end": [load0, float(np.mean(loads)) if loads else load0,
-                                              os.getloadavg()[0]],
-        "worker faults / nominal [s]": {w: [round(v, 1) for v in t.values()]
-                                                  for w, t in sorted(timings.items())}}
+        "load at start / mean at job ends / end": [load0, float(np.mean(loads)),
+                                                   os.getloadavg()[0]],
+        "CPU time of the fault / nominal jobs [s]": [cpu["faults"], cpu["nominal"]]}
     meta = machine_meta(1)
     meta.update(units=args.units, runs=2 * plan["per"] * args.units, duration=args.duration,
                 workers=args.workers, hours=args.hours, seed=args.seed)

@@ -45,7 +45,7 @@ _POSITIVE = {"dt": "s", "bandwidth": "rad/s", "sigma_lo": "N", "sigma_hi": "N", 
              "enc_jump": "counts", "stuck_ticks": "ticks", "stuck_volts": "V",
              "iso_ticks": "ticks", "clear_z": "sigma", "clear_ticks": "ticks",
              "freeze_z": "sigma", "rls_p0": "N^2", "soft_force": "N", "k_wall": "N/m",
-             "v_stop": "m/s", "arl0": "s"}
+             "v_stop": "m/s", "arl0": "s", "rev_ticks": "ticks"}
 
 
 class SupervisorFileError(StageError, ValueError):
@@ -95,6 +95,10 @@ class SupervisorConfig:
         Speed below which the carriage counts as stopped [m/s].
     arl0 : float
         Mean time between false alarms the thresholds were designed for [s].
+    rev_ticks : float
+        Re-isolation [ticks]: an obstruction or load verdict becomes a friction change after
+        this many ticks of the carriage moving back against a disturbance that opposes that
+        motion too (friction turns with the velocity; a wall or a load does not).
     settle_ticks : float
         Start-up hold-off [ticks]: the residual CUSUMs are held at zero while the observer
         converges from its first reading (the encoder tests run from the first tick).
@@ -133,6 +137,7 @@ class SupervisorConfig:
     v_stop: float = 3e-4
     arl0: float = 3.6e6
     settle_ticks: float = 500.0
+    rev_ticks: float = 30.0
     classifier: Forests | None = field(default=None, compare=False)
     fitted: bool = False
     notes: Mapping[str, Any] = field(default_factory=dict, compare=False)
@@ -187,7 +192,8 @@ class SupervisorConfig:
             freeze_z=self.freeze_z, rls_lambda=self.rls_lambda,
             rls_lambda_fault=self.rls_lambda_fault, rls_p0=self.rls_p0,
             soft_force=self.soft_force, k_wall=self.k_wall, v_stop=self.v_stop,
-            settle_ticks=float(self.settle_ticks), classifier=self.classifier)
+            settle_ticks=float(self.settle_ticks), classifier=self.classifier,
+            rev_ticks=float(self.rev_ticks))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON data."""

@@ -24,7 +24,9 @@ What happens in one tick (every symbol of the state is a field of :class:`KState
    encoder or driver fault: stop, latched; otherwise stiff; back to stiff once the CUSUMs,
    capped at their threshold while the fault lasts, have stayed below ``clear_z`` for
    ``clear_ticks``);
-5. the friction offsets are adapted by recursive least squares when no abrupt fault is active
+5. an obstruction or load verdict becomes ``friction`` when the disturbance, which opposed the
+   motion at detection, also opposes the motion once the carriage moves back (``rev_ticks``);
+6. the friction offsets are adapted by recursive least squares when no abrupt fault is active
    (or after the fault was isolated as a friction or load change).
 """
 
@@ -152,6 +154,7 @@ class KConfig:
     v_stop: float
     settle_ticks: float = 0.0  # start-up hold-off: no residual detection before this tick
     classifier: Any = None     # a learned classifier (``.learn.Forests``) or None: the table
+    rev_ticks: float = 30.0    # re-isolation: ticks of friction-like evidence after a reversal
 
 
 class KState(NamedTuple):
@@ -208,6 +211,7 @@ class KState(NamedTuple):
     v_det: Any = 0.0
     v_frz: Any = 0.0   # applied voltage when the counts last changed [V]
     n_tick: Any = 0.0  # ticks since init (the start-up hold-off)
+    n_rev: Any = 0.0   # ticks moving back with the disturbance opposing that motion too
 
 
 def initial_state(cfg: KConfig, x0: Any, c0: Any, zeros: Any) -> KState:
@@ -380,6 +384,17 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     n_clear = ns.where(ns.land(settled, inband), S.n_clear + 1.0, 0.0)
     clear = ns.land(ns.land(settled, ns.lnot(latch)), n_clear >= cfg.clear_ticks)
     fault = ns.where(clear, 0.0, fault)
+    # re-isolation: a disturbance that opposed the motion at detection and, once the carriage
+    # moves back, opposes that motion too is friction (a wall pushes only while touched, a
+    # load the same way in both directions): an obstruction or load verdict becomes friction
+    # after rev_ticks of such evidence, so the twin adapts (and the stiff law returns)
+    f_rev = cfg.cusum_k * cfg.sigma_hi
+    was_wl = ns.lor(fault == 1.0, fault == 2.0)
+    back = ns.land(ns.land(was_wl, S.d_mid * dir0 > f_rev),
+                   ns.land(vh * dir0 < -cfg.v_stop, dh * dir0 < -f_rev))
+    n_rev = ns.where(back, S.n_rev + 1.0, 0.0)
+    refric = n_rev >= cfg.rev_ticks
+    fault = ns.where(refric, 3.0, fault)
     rearm = ns.lor(clear, new)
     gp = ns.where(rearm, 0.0, gp)
     gn = ns.where(rearm, 0.0, gn)
@@ -390,6 +405,7 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     mode = ns.where(soft_now, 1.0, S.mode)
     mode = ns.where(decide, ns.where(cls == 1.0, 1.0, ns.where(latch, 2.0, 0.0)), mode)
     mode = ns.where(clear, 0.0, mode)
+    mode = ns.where(refric, 0.0, mode)
     mode = ns.where(late_enc, 2.0, mode)
     mode = ns.where(S.mode == 2.0, 2.0, mode)
     # ---- 5. adaptation of the friction offsets (frozen while an abrupt fault is active)
@@ -414,4 +430,4 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
                   gin, cc, S.c1, stuck, fault, mode, t_det, n_iso, enc, s_v, s_vv, s_d, s_dd,
                   s_dv, s_ri, s_ii, dir0, x_mid, d_mid, g_mid, n_clear, z, zi,
                   S.n_det + ns.where(new, 1.0, 0.0), s_st, s_av, s_w, s_ww, s_dw, s_zi, jmax,
-                  x_det, v_det, v_frz, S.n_tick + 1.0)
+                  x_det, v_det, v_frz, S.n_tick + 1.0, n_rev)
