@@ -1,6 +1,6 @@
 """Fault isolation: the signature table, evaluated at the end of the isolation window.
 
-Over the window that a detection opens (``iso_ticks``, 40 ms by default) the kernel sums the
+Over the window that a detection opens (``iso_ticks``, 60 ms by default) the kernel sums the
 disturbance force ``d`` [N], the predicted drive force ``G V`` [N], their products, and with
 current sensing the electrical residual ``r_i = i - i_twin`` against ``V/R``. The decision is a
 table read top to bottom (first match wins):

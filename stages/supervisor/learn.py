@@ -1,6 +1,6 @@
 """The learned isolation: decision forests on the isolation window's features.
 
-The signature table of :mod:`.isolation` reads a few hand-picked sums of the 40 ms window; a
+The signature table of :mod:`.isolation` reads a few hand-picked sums of the 60 ms window; a
 classifier trained on simulated faults reads all of :data:`~.isolation.FEATURES` (the
 disturbance at detection, mid-window and end, its regression on the drive force and on the
 velocity, the travel, the share of ticks with frozen counts, the largest count jump, with
@@ -15,7 +15,9 @@ apart from the benchmark's), each fitted on its own nominal running, the fault c
 :mod:`.benchmark` injected at random onsets, with and without current sensing; a sample is the
 feature vector at the end of the first isolation window after the onset, its label the class
 of the injected fault. ``python -m stages.supervisor.learn --out FILE`` trains and writes the
-model.
+model (the defaults, 6 units x 10 runs per fault, size, wall side and sensing, seed 101, 25
+trees of depth 12, give the shipped ``classifier.json``; the batches run on two forked
+processes and come back in job order, so the file does not depend on the scheduling).
 
 Examples
 --------
@@ -314,7 +316,7 @@ def training_set(units: int = 3, runs: int = 6, *, duration: float = 2.5, seed: 
     return {c: (np.array(x), np.array(y)) for c, (x, y) in data.items()}
 
 
-def train(units: int = 3, runs: int = 6, *, seed: int = 101, trees: int = 25, depth: int = 10,
+def train(units: int = 6, runs: int = 10, *, seed: int = 101, trees: int = 25, depth: int = 12,
           progress: bool = False, workers: int = 2) -> Forests:
     """Simulate the training set and fit both forests (needs scikit-learn)."""
     from .isolation import FEATURES
@@ -332,11 +334,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="train the supervisor's isolation forests on "
                                  "simulated faults (needs scikit-learn)")
     ap.add_argument("--out", default=str(Path(__file__).with_name("classifier.json")))
-    ap.add_argument("--units", type=int, default=3)
-    ap.add_argument("--runs", type=int, default=6, help="runs per fault, size, side, sensing")
+    ap.add_argument("--units", type=int, default=6)
+    ap.add_argument("--runs", type=int, default=10, help="runs per fault, size, side, sensing")
     ap.add_argument("--seed", type=int, default=101)
     ap.add_argument("--trees", type=int, default=25)
-    ap.add_argument("--depth", type=int, default=10)
+    ap.add_argument("--depth", type=int, default=12)
     ap.add_argument("--workers", type=int, default=2, help="processes")
     a = ap.parse_args(argv)
     try:
