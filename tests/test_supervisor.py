@@ -330,6 +330,19 @@ def test_benchmark_subset_detects_classifies_and_stays_quiet(fitted: SupervisorC
     assert seconds == 24.0 and alarms == 0
 
 
+def test_a_dead_bridge_direction_counts_from_its_first_command(fitted: SupervisorConfig) -> None:
+    # the failure acts only when the controller commands the dead direction beyond the
+    # breakaway voltage; once it acts it is caught (the carriage stops, the twin expects it to
+    # move) and named, and the delay counts from then
+    from stages.supervisor.benchmark import NO_EFFECT, fault_runs
+    dead = fault_runs(fitted, UNIT, "driver", 1, 6, has_current=True, duration=2.5, seed=8)
+    acted = [k != NO_EFFECT for k in dead.klass]
+    assert sum(acted) >= 3
+    assert np.all(np.isfinite(dead.delay[acted])) and np.all(dead.delay[acted] <= 0.5)
+    assert [k for k in dead.klass if k != NO_EFFECT].count("driver") >= sum(acted) - 1
+    assert np.all(np.isnan(dead.delay[[not a for a in acted]]))
+
+
 def test_the_runner_of_stages_sim_obeys_the_supervisor(fitted: SupervisorConfig) -> None:
     # the one closed-loop runner, its WallFault and its mode switching, driven by this supervisor
     from stages.faults import WallFault

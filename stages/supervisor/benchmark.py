@@ -53,8 +53,10 @@ CATALOGUE: dict[str, tuple[float, float, float]] = {
 ABRUPT = ("wall_hard", "wall_soft", "load", "friction", "encoder_lost", "encoder_spike",
           "encoder_stuck", "supply", "driver")
 #: the outcome of a run where the fault never acted: a wall the carriage never reached, a
-#: dead bridge direction never commanded beyond the breakaway voltage (left out of the table)
+#: dead bridge direction never commanded (beyond ``V_ACTS``; left out of the table)
 NO_EFFECT = "no effect"
+#: a command into a dead bridge direction larger than this acts [V] (3 x the voltage noise)
+V_ACTS = 0.15
 #: the class each fault should be isolated as
 EXPECTED = {"wall_hard": "obstruction", "wall_soft": "obstruction", "load": "load",
             "friction": "friction", "friction_drift": "friction", "encoder_lost": "encoder",
@@ -210,8 +212,6 @@ def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[
                          progress=None if progress is None else (lambda k: progress(k * N)))
     ex = out.extra
     onsets = np.array([s.t_on for s in faults])
-    tu = _twin_of(unit)                      # breakaway voltages of the unit [V] (-, +)
-    v_break = ((tu.Fc_neg + tu.dS_neg) / tu.G, (tu.Fc_pos + tu.dS_pos) / tu.G)
     k_on = np.round(onsets / 1e-3).astype(int)
     results = []
     for j, (kind, si) in enumerate(cases):
@@ -233,8 +233,8 @@ def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[
                     continue
                 onsets[r] = (k0 + touch[0]) * 1e-3
             if kind == "driver":            # ... at the first command into the dead direction
-                sgn = faults[r].size        # that would move the healthy carriage
-                into = np.flatnonzero(out.voltage[r, k0:] * sgn >= v_break[sgn > 0])
+                sgn = faults[r].size        # (beyond three times the bridge's voltage noise)
+                into = np.flatnonzero(out.voltage[r, k0:] * sgn >= V_ACTS)
                 if not into.size:
                     klass.append(NO_EFFECT)
                     continue

@@ -368,7 +368,10 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     # clearing (hysteresis): back inside the band for clear_ticks; STOP faults latch
     settled = fault > 0.0
     settled = ns.land(settled, fault != PENDING)
-    late_enc = ns.land(ns.land(settled, enc_now), ns.land(fault != 4.0, fault != 6.0))
+    # (frozen counts are no evidence while an obstruction holds the carriage: pressed on the
+    # wall, the drive can change by twice the static friction over G before it moves back)
+    late_ev = ns.lor(ns.lor(jump, ns.lnot(ok)), ns.land(frozen, fault != 1.0))
+    late_enc = ns.land(ns.land(settled, late_ev), ns.land(fault != 4.0, fault != 6.0))
     fault = ns.where(late_enc, 4.0, fault)
     latch = ns.lor(fault == 4.0, fault == 6.0)
     # while a fault is settled the CUSUMs are capped at their threshold, so that they fall
