@@ -20,8 +20,8 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -33,7 +33,7 @@ from .fitting import fit_supervisor
 from .kernel import FAULT_CODES
 from .logio import SupervisorLog
 
-__all__ = ["CATALOGUE", "ABRUPT", "EXPECTED", "draw_unit", "trajectories", "fit_unit", "summarize",
+__all__ = ["CATALOGUE", "ABRUPT", "EXPECTED", "NO_EFFECT", "draw_unit", "trajectories", "fit_unit", "summarize",
            "fit_units", "fault_specs", "fault_runs", "fault_batch", "nominal_runs", "FaultResult"]
 
 #: fault kind -> (sizes small, medium, large); walls are given as stiffness [N/m]
@@ -52,6 +52,11 @@ CATALOGUE: dict[str, tuple[float, float, float]] = {
 #: faults that must be detected (medium and large) and isolated
 ABRUPT = ("wall_hard", "wall_soft", "load", "friction", "encoder_lost", "encoder_spike",
           "encoder_stuck", "supply", "driver")
+#: the outcome of a run where the fault never acted: a wall the carriage never reached, a
+#: dead bridge direction never commanded (beyond ``V_ACTS``; left out of the table)
+NO_EFFECT = "no effect"
+#: a command into a dead bridge direction larger than this acts [V] (3 x the voltage noise)
+V_ACTS = 0.15
 #: the class each fault should be isolated as
 EXPECTED = {"wall_hard": "obstruction", "wall_soft": "obstruction", "load": "load",
             "friction": "friction", "friction_drift": "friction", "encoder_lost": "encoder",
@@ -171,7 +176,8 @@ class FaultResult:
     klass: list[str]           # class 100 ms after the detection
     peak_force: np.ndarray     # largest contact force after the onset [N]
     saturated: np.ndarray      # time at |V| >= 23.9 V after the onset [s]
-    adapt_error: np.ndarray    # friction runs: relative error of the adapted friction 2 s on
+    adapt_error: np.ndarray    # friction runs: relative error of the adapted change 2 s on
+    adapt_total: np.ndarray = field(default_factory=lambda: np.zeros(0))  # ... of the whole
 
 
 def _true_friction(p: StageParams, v: np.ndarray) -> np.ndarray:
@@ -189,9 +195,11 @@ def fault_runs(cfg: SupervisorConfig, unit: StageParams, kind: str, size_index: 
 
 def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[str, int]],
                 runs: int, *, has_current: bool, duration: float = 3.0, side: int | None = None,
-                seed: int = 0) -> list[FaultResult]:
+                seed: int = 0, progress: Callable[[int], None] | None = None
+                ) -> list[FaultResult]:
     """``runs`` closed-loop runs of each ``(kind, size index)`` case on one unit, all in one
-    batch (walls block the motion towards ``side``, drawn at random when ``None``)."""
+    batch (walls block the motion towards ``side``, drawn at random when ``None``;
+    ``progress`` is called with the run-ticks done, see :func:`.batchsim.simulate_batch`)."""
     rng = np.random.default_rng(seed)
     n = int(round(duration / 1e-3))
     side = int(rng.choice([-1, 1])) if side is None else side
@@ -200,7 +208,8 @@ def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[
     out = simulate_batch([unit] * N, ref, faults=faults, side=side,
                          supervisor=BatchSupervisor(cfg), closed_loop=True,
                          has_current=has_current, seed=seed,
-                         record=("fault", "n_det", "t_det", "ap", "an", "bp", "bn", "vh"))
+                         record=("fault", "n_det", "t_det", "ap", "an", "bp", "bn", "vh"),
+                         progress=None if progress is None else (lambda k: progress(k * N)))
     ex = out.extra
     onsets = np.array([s.t_on for s in faults])
     k_on = np.round(onsets / 1e-3).astype(int)
@@ -213,15 +222,23 @@ def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[
         peak = np.zeros(runs)
         sat = np.zeros(runs)
         adapt = np.full(runs, np.nan)
+        adapt_w = np.full(runs, np.nan)
         for i, r in enumerate(rows):
             k0 = k_on[r]
             early[i] = ex["n_det"][r, k0 - 1]
             if kind.startswith("wall"):                 # the fault begins at first contact
                 touch = np.flatnonzero(out.contact[r, k0:] > 0.0)
                 if not touch.size:
-                    klass.append("no contact")
+                    klass.append(NO_EFFECT)
                     continue
                 onsets[r] = (k0 + touch[0]) * 1e-3
+            if kind == "driver":            # ... at the first command into the dead direction
+                sgn = faults[r].size        # (beyond three times the bridge's voltage noise)
+                into = np.flatnonzero(out.voltage[r, k0:] * sgn >= V_ACTS)
+                if not into.size:
+                    klass.append(NO_EFFECT)
+                    continue
+                onsets[r] = (k0 + into[0]) * 1e-3
             after = np.flatnonzero(ex["n_det"][r, k0:] > ex["n_det"][r, k0 - 1])
             code = "none"
             if after.size:
@@ -233,8 +250,9 @@ def fault_batch(cfg: SupervisorConfig, unit: StageParams, cases: Sequence[tuple[
             peak[i] = float(np.max(out.contact[r, k0:]))
             sat[i] = float(np.sum(np.abs(out.voltage[r, k0:]) >= 23.9)) * 1e-3
             if kind == "friction" and CATALOGUE[kind][si] == 1.5 and k0 + 2000 < n:
-                adapt[i] = _adapt_error(cfg, unit, ex, r, k0)
-        results.append(FaultResult(kind, si, has_current, delay, early, klass, peak, sat, adapt))
+                adapt[i], adapt_w[i] = _adapt_error(cfg, unit, ex, r, k0)
+        results.append(FaultResult(kind, si, has_current, delay, early, klass, peak, sat, adapt,
+                                   adapt_w))
     return results
 
 
@@ -268,9 +286,17 @@ def fault_specs(rng: np.random.Generator, cases: Sequence[tuple[str, int]], runs
 
 
 def _adapt_error(cfg: SupervisorConfig, unit: StageParams, ex: dict[str, Any], r: int,
-                 k0: int) -> float:
-    """Relative error of the adapted friction 1.8-2 s after a 1.5x change, against the unit's
-    new friction at the same velocity (in the twin's force scale)."""
+                 k0: int) -> tuple[float, float]:
+    """Errors of the adapted friction 1.8-2 s after a 1.5x change, medians over the moving
+    ticks of that window [-]:
+
+    * of the *change*: the change of the adapted offsets since the onset against the unit's
+      added friction ``0.5 F(v)`` at the same velocity (in the twin's force scale), over the
+      new friction ``1.5 F(v)``;
+    * of the *whole* adapted friction: the twin's law plus its adapted offsets, back in the
+      unit's force scale (``M_unit / M_twin``) less the unit's back-EMF damping, against the
+      unit's new friction ``1.5 F(v)`` (this one also carries the fit's own error).
+    """
     k2 = k0 + 2000
     w = slice(k2 - 200, k2)
     v = ex["vh"][r, w]
@@ -279,24 +305,43 @@ def _adapt_error(cfg: SupervisorConfig, unit: StageParams, ex: dict[str, Any], r
                   ex["an"][r, w] - ex["an"][r, k0 - 1] + (ex["bn"][r, w] - ex["bn"][r, k0 - 1]) * v)
     moving = np.abs(v) > 2e-4
     if moving.sum() <= 20:
-        return math.nan
-    F0 = _true_friction(unit, v) * cfg.twin.M / _unit_mass(unit)
-    return float(np.median(np.abs(da[moving] - 0.5 * F0[moving]) / (1.5 * F0[moving])))
+        return math.nan, math.nan
+    tw = cfg.twin
+    scale = _unit_mass(unit) / tw.M
+    F0 = _true_friction(unit, v) * tw.M / _unit_mass(unit)
+    change = float(np.median(np.abs(da[moving] - 0.5 * F0[moving]) / (1.5 * F0[moving])))
+    sg = np.tanh(v / tw.v_reg)
+    wp, wn = 0.5 + 0.5 * sg, 0.5 - 0.5 * sg
+    Ft = (np.asarray(tw.friction(v)) + sg * wp * ex["ap"][r, w] + v * wp * ex["bp"][r, w]
+          + sg * wn * ex["an"][r, w] + v * wn * ex["bn"][r, w])
+    N = unit.Kg / unit.screw_ratio
+    ce = unit.Ka * unit.Kb * N * N * unit.eta_g * unit.xi / unit.R
+    Fu = np.asarray(unit.friction_law().smooth(v, unit.v_reg))
+    whole = np.abs(Ft * scale - ce * v - 1.5 * Fu)[moving] / (1.5 * np.abs(Fu[moving]))
+    return change, float(np.median(whole))
+
+
+def _twin_of(p: StageParams) -> Any:
+    from .twin import TwinModel
+    return TwinModel.from_params(p)
 
 
 def _unit_mass(p: StageParams) -> float:
-    from .twin import TwinModel
-    return TwinModel.from_params(p).M
+    return float(_twin_of(p).M)
 
 
 def nominal_runs(cfg: SupervisorConfig, unit: StageParams, runs: int, duration: float, *,
-                 has_current: bool = False, seed: int = 0) -> tuple[float, int]:
-    """Nominal runs of one unit: simulated seconds and false alarms."""
+                 has_current: bool = False, seed: int = 0,
+                 progress: Callable[[int], None] | None = None) -> tuple[float, int]:
+    """Nominal runs of one unit: simulated seconds and false alarms (only the supervisor's
+    final state is kept, so long batches need little memory; ``progress`` is called with the
+    run-ticks done)."""
     rng = np.random.default_rng(seed)
     n = int(round(duration / 1e-3))
     out = simulate_batch([unit] * runs, trajectories(rng, runs, n),
                          supervisor=BatchSupervisor(cfg), closed_loop=True,
-                         has_current=has_current, seed=seed)
+                         has_current=has_current, seed=seed, store=False,
+                         progress=None if progress is None else (lambda k: progress(k * runs)))
     return runs * duration, int(np.sum(out.extra["supervisor_state"].n_det))
 
 
@@ -306,17 +351,19 @@ def summarize(results: Sequence[FaultResult]) -> dict[str, Any]:
     for r in results:
         key = f"{r.kind}[{r.size_index}]{'+i' if r.current else ''}"
         d = r.delay[np.isfinite(r.delay)]
-        touched = np.array([k != "no contact" for k in r.klass])
+        touched = np.array([k != NO_EFFECT for k in r.klass])
         table[key] = {
             "runs": int(np.sum(touched)),
             "missed": int(np.sum(~np.isfinite(r.delay) & touched)),
             "p50_ms": float(np.median(d) * 1e3) if d.size else math.nan,
             "p95_ms": float(np.quantile(d, 0.95) * 1e3) if d.size else math.nan,
             "isolated_ok": float(np.mean([k == EXPECTED[r.kind] for k in r.klass
-                                          if k != "no contact"])),
+                                          if k != NO_EFFECT])),
             "early": int(np.sum(r.early)),
             "peak_force_N": float(np.median(r.peak_force)),
             "saturated_s": float(np.median(r.saturated)),
             "adapt_error": float(np.nanmedian(r.adapt_error)) if np.any(
-                np.isfinite(r.adapt_error)) else math.nan}
+                np.isfinite(r.adapt_error)) else math.nan,
+            "adapt_error_whole": float(np.nanmedian(r.adapt_total)) if np.any(
+                np.isfinite(r.adapt_total)) else math.nan}
     return table
