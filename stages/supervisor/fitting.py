@@ -42,7 +42,6 @@ import math
 from typing import Any, Sequence
 
 import numpy as np
-from scipy.signal import lfilter, savgol_filter
 
 from ..errors import StageSignalError
 from ..params import CALIBRATED, StageParams
@@ -108,6 +107,9 @@ def _window(tau_m: float, dt: float) -> int:
 
 def _derivatives(log: SupervisorLog, cpm: float, win: int, tau_e: float
                  ) -> tuple[np.ndarray, ...]:
+    # scipy.signal costs ~0.75 s to import: loaded when a supervisor is fitted, not with stages
+    from scipy.signal import lfilter, savgol_filter
+
     x = log.counts / cpm
     dt = log.dt
     win = min(win, (log.n // 2) * 2 - 1)
