@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass
-from typing import Hashable, Literal, TypeVar
+from typing import Callable, Hashable, Literal, TypeVar
 
 import sympy
 from sympy.solvers.solveset import NonlinearError
@@ -272,7 +272,14 @@ def subs_raw(ex: sympy.Expr, mapping: dict[sympy.Symbol, sympy.Expr]) -> sympy.E
     """
     if not mapping:
         return ex
+    return xreplace_rebuilding(ex, mapping, lambda e, args: isinstance(e, _RAW))
 
+
+def xreplace_rebuilding(ex: sympy.Expr, mapping: dict[sympy.Symbol, sympy.Expr],
+                        unevaluated: Callable[[sympy.Expr, list[sympy.Expr]], bool]
+                        ) -> sympy.Expr:
+    """``ex.xreplace(mapping)``, rebuilding the changed nodes for which
+    ``unevaluated(node, new_args)`` is true with ``evaluate=False`` (the others as usual)."""
     def rec(e: sympy.Expr) -> sympy.Expr:
         got = mapping.get(e)  # type: ignore[call-overload]
         if got is not None:
@@ -282,7 +289,7 @@ def subs_raw(ex: sympy.Expr, mapping: dict[sympy.Symbol, sympy.Expr]) -> sympy.E
         args = [rec(a) for a in e.args]
         if all(a is b for a, b in zip(args, e.args)):
             return e
-        if isinstance(e, _RAW):
+        if unevaluated(e, args):
             return e.func(*args, evaluate=False)
         return e.func(*args)
     return rec(ex)

@@ -22,7 +22,8 @@ import sympy
 from .algebraic import (SYMBOLIC_MAX_OPS, SYMBOLIC_MAX_TEARS, SYMBOLIC_MAX_VARIABLES,
                         SYMBOLIC_SMALL_LOOP,
                         AlgebraicBlock, AlgebraicMode, LoopReport, check_mode, eliminate,
-                        make_block, strongly_connected, subs_raw, symbolic_solve)
+                        make_block, strongly_connected, subs_raw, symbolic_solve,
+                        xreplace_rebuilding)
 from .causality import Causality, StorageCausality
 from .elements import GY, TF, C, De, Df, Element, I, Junction, R, Se, Sf, StorageState, ZeroJunction
 from .errors import AlgebraicLoopError, DerivativeCausalityError, ModelError
@@ -389,19 +390,8 @@ def _subs_keep_minmax(ex: sympy.Expr, mapping: dict[sympy.Symbol, sympy.Expr]) -
     stage's first compile, for nothing (the power's sign is not known before run time). Numeric
     arguments are still folded.
     """
-    def rec(e: sympy.Expr) -> sympy.Expr:
-        got = mapping.get(e)  # type: ignore[call-overload]
-        if got is not None:
-            return got
-        if e.is_Atom:
-            return e
-        args = [rec(a) for a in e.args]
-        if all(a is b for a, b in zip(args, e.args)):
-            return e
-        if isinstance(e, (sympy.Min, sympy.Max)) and not all(a.is_number for a in args):
-            return e.func(*args, evaluate=False)
-        return e.func(*args)
-    return rec(ex)
+    return xreplace_rebuilding(ex, mapping, lambda e, args: isinstance(e, (sympy.Min, sympy.Max))
+                               and not all(a.is_number for a in args))
 
 
 def _tidy(expr: sympy.Expr) -> sympy.Expr:
