@@ -22,9 +22,9 @@ import sympy
 from .algebraic import (SYMBOLIC_MAX_OPS, SYMBOLIC_MAX_TEARS, SYMBOLIC_MAX_VARIABLES,
                         SYMBOLIC_SMALL_LOOP,
                         AlgebraicBlock, AlgebraicMode, LoopReport, check_mode, eliminate,
-                        make_block, strongly_connected, subs_raw, symbolic_solve,
-                        xreplace_rebuilding)
+                        make_block, strongly_connected, subs_raw, symbolic_solve)
 from .causality import Causality, StorageCausality
+from .derive_exprs import invert_law, subs_keep_minmax, tidy_fraction
 from .elements import GY, TF, C, De, Df, Element, I, Junction, R, Se, Sf, StorageState, ZeroJunction
 from .errors import AlgebraicLoopError, DerivativeCausalityError, ModelError
 from .graph import Bond
@@ -157,10 +157,10 @@ def derive(causality: Causality, *, name: str = "model",
             b = bonds[0]
             s = _sign_in(b, el)
             if sets(b, el):  # R imposes effort: e = phi(f)
-                law = el.e_of_f if el.e_of_f is not None else _invert(el, el.f_of_e, "effort")
+                law = el.e_of_f if el.e_of_f is not None else invert_law(el, el.f_of_e, "effort")
                 put(E[b.index], law.xreplace({el.arg: s * F[b.index]}), el)
             else:
-                law = el.f_of_e if el.f_of_e is not None else _invert(el, el.e_of_f, "flow")
+                law = el.f_of_e if el.f_of_e is not None else invert_law(el, el.e_of_f, "flow")
                 put(F[b.index], s * law.xreplace({el.arg: E[b.index]}), el)
         elif isinstance(el, (C, I)):
             b = bonds[0]
@@ -251,7 +251,7 @@ def derive(causality: Causality, *, name: str = "model",
 
     def final(ex: sympy.Expr) -> sympy.Expr:
         out = ex.xreplace(_sub(ex, sol))
-        return _tidy(out) if tainted and ex.free_symbols & tainted else out
+        return tidy_fraction(out) if tainted and ex.free_symbols & tainted else out
 
     xd = {x: final(ex) for x, ex in xdot.items()}
     outs = [(n, final(ex), u) for n, ex, u in outputs]
@@ -297,8 +297,8 @@ def derive(causality: Causality, *, name: str = "model",
         zsol = _solve_z(zeqs, z_of)
         # the reduced equations are small rational expressions: cancel them into one fraction
         # so that the reflected inertia (J + m*p**2/eta ...) appears as a single denominator
-        xd = {x: _tidy(ex.xreplace(zsol)) if ex.free_symbols & zs else ex for x, ex in xd.items()}
-        outs = [(n, _tidy(ex.xreplace(zsol)) if ex.free_symbols & zs else ex, u)
+        xd = {x: tidy_fraction(ex.xreplace(zsol)) if ex.free_symbols & zs else ex for x, ex in xd.items()}
+        outs = [(n, tidy_fraction(ex.xreplace(zsol)) if ex.free_symbols & zs else ex, u)
                 for n, ex, u in outs]
     else:
         zsol = {}
@@ -371,7 +371,7 @@ def _resolve_efficiencies(sol: dict[sympy.Symbol, sympy.Expr],
             p = power.xreplace(_sub(power, sol)).xreplace(zero).xreplace(values)
             if p.free_symbols & set(pending):
                 continue
-            done[e] = _subs_keep_minmax(el.eta, {el.arg: p})
+            done[e] = subs_keep_minmax(el.eta, {el.arg: p})
         if not done:
             names = ", ".join(sorted(el.name for el, _ in pending.values()))
             raise AlgebraicLoopError(f"the power-dependent efficiencies of {names} depend on "
@@ -380,57 +380,6 @@ def _resolve_efficiencies(sol: dict[sympy.Symbol, sympy.Expr],
         for e in done:
             del pending[e]
     return values
-
-
-def _subs_keep_minmax(ex: sympy.Expr, mapping: dict[sympy.Symbol, sympy.Expr]) -> sympy.Expr:
-    """``ex.xreplace(mapping)`` with ``Min``/``Max`` rebuilt unevaluated.
-
-    Evaluating ``Max(-P, 0)`` with the power ``P`` of a drive train substituted makes sympy try
-    to order the arguments by proving inequalities between large expressions: a fifth of the
-    stage's first compile, for nothing (the power's sign is not known before run time). Numeric
-    arguments are still folded.
-    """
-    return xreplace_rebuilding(ex, mapping, lambda e, args: isinstance(e, (sympy.Min, sympy.Max))
-                               and not all(a.is_number for a in args))
-
-
-def _tidy(expr: sympy.Expr) -> sympy.Expr:
-    """Combine into one cancelled fraction (cheap for the small blocks handled here).
-
-    Function applications (``exp``, ``tanh``, ``Min`` ...) are cancelled as opaque symbols:
-    ``cancel`` would otherwise rewrite ``exp(-a)`` as ``1/exp(a)`` and multiply every term by it
-    (a Stribeck friction law tripled the size of the reduced equations and took most of the
-    stage's build time in ``cancel``, the Jacobian and ``lambdify``).
-    """
-    t = sympy.together(expr)
-    opaque = {f: sympy.Dummy("f") for f in t.atoms(sympy.Function)}
-    if opaque:
-        t = t.xreplace(opaque)
-    num, den = sympy.fraction(sympy.cancel(t))
-    if opaque:
-        back = {d: f for f, d in opaque.items()}
-        num, den = num.xreplace(back), den.xreplace(back)
-    return num / den
-
-
-def _invert(el: R, law: sympy.Expr | None, want: str) -> sympy.Expr:
-    if law is None:  # pragma: no cover - R validates that one law exists
-        raise ModelError(f"R {el.name!r} has no law")
-    y = sympy.Dummy("y", real=True)
-    try:
-        sols = sympy.solve(sympy.Eq(law, y), el.arg)
-    except (NotImplementedError, ValueError, TypeError):
-        sols = []
-    if len(sols) != 1:
-        given = "effort_law" if want == "flow" else "flow_law"
-        raise AlgebraicLoopError(
-            f"R {el.name!r} is forced into {'conductance' if want == 'flow' else 'resistance'} "
-            f"causality (its {'effort' if want == 'flow' else 'flow'} is imposed), but only its "
-            f"{'effort' if want == 'flow' else 'flow'} law was given and it has no unique "
-            f"closed-form inverse; give {given.replace('effort', 'flow') if want == 'flow' else 'effort_law'}"
-            f"=... as well"
-        )
-    return sols[0].xreplace({y: el.arg})
 
 
 def _sub(expr: sympy.Expr, sol: dict[sympy.Symbol, sympy.Expr]) -> dict[sympy.Symbol, sympy.Expr]:

@@ -55,7 +55,7 @@ import numpy as np
 
 from .errors import StageError
 from .fit import FitResult, FreeParameter, least_squares_fit
-from .identify import rise_and_settling
+from .response import rise_and_settling
 from .plausible import PHYSICAL_BOUND, PhysicalBound
 from .results import StepMetrics, step_metrics
 

@@ -33,6 +33,7 @@ import numpy as np
 
 from .errors import StageError
 from .logs import StageLog
+from .response import rise_and_settling, smooth_velocity
 
 __all__ = ["IdentificationError", "Drive", "RunAnalysis", "DirectionFriction",
            "FrictionIdentification", "smooth_velocity", "analyse_run", "identify_friction",
@@ -100,65 +101,6 @@ class Drive:
         w_screw = np.asarray(velocity, dtype=float) * self.screw_rad_per_metre
         return self.eta_g * self.Ka * self.Kg * (np.asarray(voltage, dtype=float)
                                     - self.Kb * self.Kg * w_screw) / self.R
-
-
-def smooth_velocity(t: Any, x: Any, lam: float | None = None, *, window: float = 3.16e-3
-                    ) -> tuple[np.ndarray, np.ndarray]:
-    """Smoothing-spline position and velocity.
-
-    Parameters
-    ----------
-    t : array_like
-        Time [s], increasing.
-    x : array_like
-        Position [m] (quantised, noisy).
-    lam : float, optional
-        Smoothing parameter of :func:`scipy.interpolate.make_smoothing_spline` [s^3]; default
-        ``window**4 / dt``, a spline whose equivalent kernel is about ``window`` wide.
-        Generalised cross-validation (``make_smoothing_spline(lam=None)``) is slow and, on
-        quantised data with count jitter, sometimes picks far too little smoothing, so a fixed
-        bandwidth is the default.
-    window : float
-        Smoothing bandwidth [s] (default 3.16 ms: much shorter than the ~30 ms mechanical time
-        constant, much longer than the 1 ms sample interval).
-
-    Returns
-    -------
-    x_smooth, v : ndarray
-        Smoothed position [m] and its derivative [m/s] at ``t``.
-    """
-    from scipy.interpolate import make_smoothing_spline
-
-    t = np.asarray(t, dtype=float)
-    x = np.asarray(x, dtype=float)
-    if lam is None:
-        lam = window ** 4 / float(np.median(np.diff(t)))
-    # positions are ~1e-3 m: fit in micrometres so the GCV criterion is well scaled
-    spl = make_smoothing_spline(t, x * 1e6, lam=lam)
-    return spl(t) * 1e-6, spl.derivative()(t) * 1e-6
-
-
-def rise_and_settling(t: np.ndarray, v: np.ndarray, v_final: float, *, rise: float = 0.7,
-                      band: float = 0.02) -> tuple[float, float]:
-    """Time to reach ``rise`` of ``v_final``, and the settling time into ``+-band * |v_final|``.
-
-    Times are measured from ``t[0]`` [s]; NaN if never reached.
-    """
-    t = np.asarray(t, dtype=float) - float(t[0])
-    v = np.asarray(v, dtype=float)
-    if v_final == 0:
-        return math.nan, math.nan
-    frac = v / v_final
-    hit = np.flatnonzero(frac >= rise)
-    t_rise = float(t[hit[0]]) if hit.size else math.nan
-    outside = np.flatnonzero(np.abs(v - v_final) > band * abs(v_final))
-    if outside.size == 0:
-        t_settle = 0.0
-    elif outside[-1] == t.size - 1:
-        t_settle = math.nan
-    else:
-        t_settle = float(t[outside[-1] + 1])
-    return t_rise, t_settle
 
 
 @dataclass(frozen=True)
