@@ -40,3 +40,19 @@ def load_msl(case: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
 def msl_reference() -> Callable[[str], tuple[np.ndarray, dict[str, np.ndarray]]]:
     """``msl_reference(case) -> (t, {signal: values})`` (the data ship in ``tests/data``)."""
     return load_msl
+
+
+# Hypothesis: the same examples on every run and every clone (a fresh CI clone has no example
+# database, so random generation made each CI run test different graphs, and one random graph
+# sent sympy's cancel into a heuristic-gcd recursion for minutes; see issue 8's note).
+# HYPOTHESIS_PROFILE=explore draws new examples, for local bug hunting.
+try:
+    from hypothesis import settings as _hypothesis_settings
+except ImportError:  # the base-only suite: the property tests skip
+    pass
+else:
+    import os as _os
+
+    _hypothesis_settings.register_profile("repeatable", derandomize=True, database=None)
+    _hypothesis_settings.register_profile("explore")
+    _hypothesis_settings.load_profile(_os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
