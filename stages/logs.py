@@ -71,8 +71,24 @@ class LogFormatError(StageError, ValueError):
     """A log file is malformed; the message names the file, line and column and the fix."""
 
 
+class _SampledInTime:
+    """Sample count and interval of a log whose time axis is the array ``t`` [s]."""
+
+    t: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return int(self.t.size)
+
+    @property
+    def dt(self) -> float:
+        """Median sample interval [s]."""
+        return float(np.median(np.diff(self.t)))
+
+
 @dataclass(frozen=True)
-class StageLog:
+class StageLog(_SampledInTime):
     """One logged experiment.
 
     Parameters
@@ -142,16 +158,6 @@ class StageLog:
         c.setflags(write=False)
         object.__setattr__(self, "counts", c)
         object.__setattr__(self, "metadata", dict(self.metadata))
-
-    @property
-    def n(self) -> int:
-        """Number of samples."""
-        return int(self.t.size)
-
-    @property
-    def dt(self) -> float:
-        """Median sample interval [s]."""
-        return float(np.median(np.diff(self.t)))
 
     @property
     def has_current(self) -> bool:
@@ -432,7 +438,7 @@ _WHY_REFERENCE = ("the supervisor compares the run with its twin along the refer
 
 
 @dataclass(frozen=True)
-class SupervisorLog:
+class SupervisorLog(_SampledInTime):
     """One closed-loop run (arrays of one value per tick).
 
     Parameters
@@ -494,16 +500,6 @@ class SupervisorLog:
                                  "raw encoder counts")
         for label, arr in cols.items():
             object.__setattr__(self, label, arr)
-
-    @property
-    def n(self) -> int:
-        """Number of ticks."""
-        return int(self.t.size)
-
-    @property
-    def dt(self) -> float:
-        """Median tick [s]."""
-        return float(np.median(np.diff(self.t)))
 
     @property
     def duration(self) -> float:
