@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import difflib
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Any, Mapping, Sequence, TypeAlias
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence, TypeAlias
 
 import numpy as np
 import sympy
@@ -17,7 +17,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .causality import Causality
     from .linear import LinearSystem, SymbolicLinearSystem
 
-__all__ = ["ODESystem", "ParamKey"]
+__all__ = ["ODESystem", "ParamKey", "Deferred"]
 
 ParamKey: TypeAlias = "str | Parameter | sympy.Symbol"
 # Parameter maps are typed ``Mapping[Any, float]``: a Mapping is invariant in its key, so
@@ -43,6 +43,38 @@ def _lookup(kind: str, key: Any, names: Sequence[str], symbols: Sequence[sympy.S
         if sym == s:
             return i
     raise err(f"{key!r} is not a {kind} of this system")
+
+
+@dataclass(frozen=True)
+class Deferred:
+    """A field value computed on first read: ``make()`` (picklable whenever ``make`` is).
+
+    A system loaded from :mod:`bondgraph.syscache` carries its causal bond graph this way: the
+    equations are stored, the graph (element objects with their law callables) is rebuilt only
+    when something asks for it (drawing, ``variable("<element>.effort")``).
+    """
+
+    make: Callable[[], Any]
+
+
+class _DeferredField:
+    """Data descriptor of a dataclass field that may hold a :class:`Deferred` (resolved once,
+    on first read; ``dataclasses.replace`` reads it, :meth:`ODESystem._evolve` keeps it)."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.slot = f"_{name}_value"
+
+    def __get__(self, obj: Any, owner: Any = None) -> Any:
+        if obj is None:
+            return None  # the field's default
+        v = obj.__dict__.get(self.slot)
+        if isinstance(v, Deferred):
+            v = v.make()
+            obj.__dict__[self.slot] = v  # resolved once: a cache of a derived value
+        return v
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        obj.__dict__[self.slot] = None if value is self else value
 
 
 @dataclass(frozen=True)
@@ -89,7 +121,8 @@ class ODESystem:
     parameters: tuple[Parameter, ...]
     rhs: tuple[sympy.Expr, ...]
     outputs: tuple[Output, ...] = ()
-    causality: "Causality | None" = field(default=None, compare=False, repr=False)
+    causality: "Causality | None" = field(default=_DeferredField(),  # type: ignore[assignment]
+                                          compare=False, repr=False)
     bond_values: tuple[tuple[sympy.Expr, sympy.Expr], ...] = field(default=(), compare=False,
                                                                   repr=False)
     blocks: "tuple[AlgebraicBlock, ...]" = ()
@@ -107,6 +140,11 @@ class ODESystem:
         state.pop("_param_denominators", None)
         state.pop("_variables", None)
         return state
+
+    def _evolve(self, **changes: Any) -> "ODESystem":
+        """``dataclasses.replace`` that keeps a :class:`Deferred` causality unresolved."""
+        changes.setdefault("causality", self.__dict__.get("_causality_value"))
+        return replace(self, **changes)
 
     def __post_init__(self) -> None:
         if len(self.rhs) != len(self.states):
@@ -237,8 +275,12 @@ class ODESystem:
     def with_parameters(self, overrides: Mapping[Any, float]) -> "ODESystem":
         """A copy whose parameter defaults are replaced by ``overrides``."""
         vals = self.parameter_vector(overrides)
-        return replace(self, parameters=tuple(p.with_value(v) for p, v in
-                                              zip(self.parameters, vals)))
+        new = self._evolve(parameters=tuple(p.with_value(v) for p, v in
+                                            zip(self.parameters, vals)))
+        dens = self.__dict__.get("_param_denominators")
+        if dens is not None:  # they depend on the equations only, not on the values
+            object.__setattr__(new, "_param_denominators", dens)
+        return new
 
     def with_outputs(self, outputs: Mapping[str, Any]) -> "ODESystem":
         """A copy with extra outputs ``name -> expression`` of states, inputs and parameters."""
@@ -252,7 +294,7 @@ class ODESystem:
                 raise ModelError(f"output {n!r} uses {sorted(map(str, bad))}, which are not "
                                  f"states, inputs or parameters of {self.name!r}")
             new.append(Output(n, e))
-        return replace(self, outputs=tuple(new))
+        return self._evolve(outputs=tuple(new))
 
     # ------------------------------------------------------------------ named variables
     @property

@@ -14,27 +14,75 @@ Examples
 >>> err = 1e-3 - float(res.position[-1])   # the PD holds 1.84 V of Coulomb friction: 18 um
 >>> bool(0 < err < 25e-6)
 True
+
+The public names are loaded on first use (PEP 562, as in :mod:`bondgraph`): ``import
+stages.model`` does not import the runner, the studies or the controllers.
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from bondgraph._version import __version__
 
-from .control import (PAPER_K, Controller, FeedforwardPD, Homing, Measurement, ModeSwitch,
-                      OpenLoop, PDController, PDState, PIDController)
-from .encoder import Encoder
-from .errors import (StageError, StageModelError, StageParameterError, StageSignalError,
-                     StageSimulationError)
-from .model import FrictionModel, HBridge, StageModel, build_stage
-from .obstruction import FrictionChange, Obstruction, Wall
-from .params import CALIBRATED, TABLE2, ParamInfo, StageParams, load_params
-from .pwm import PWM, PWMMode, PWMRun, run_pwm
-from .results import ClosedLoopResult, StepMetrics, step_metrics
-from .sim import make_plant_stepper, run_closed_loop
-from .study import ClosedLoopStudy, closed_loop_study
+# public name -> the submodule that defines it
+_WHERE: dict[str, str] = {
+    **dict.fromkeys(("PAPER_K", "Controller", "FeedforwardPD", "Homing", "Measurement",
+                     "ModeSwitch", "OpenLoop", "PDController", "PDState", "PIDController"),
+                    "control"),
+    "Encoder": "encoder",
+    **dict.fromkeys(("StageError", "StageModelError", "StageParameterError", "StageSignalError",
+                     "StageSimulationError"), "errors"),
+    **dict.fromkeys(("FrictionModel", "HBridge", "StageModel", "build_stage"), "model"),
+    **dict.fromkeys(("FrictionChange", "Obstruction", "Wall"), "obstruction"),
+    **dict.fromkeys(("CALIBRATED", "TABLE2", "ParamInfo", "StageParams", "load_params"),
+                    "params"),
+    **dict.fromkeys(("PWM", "PWMMode", "PWMRun", "run_pwm"), "pwm"),
+    **dict.fromkeys(("ClosedLoopResult", "StepMetrics", "step_metrics"), "results"),
+    **dict.fromkeys(("make_plant_stepper", "run_closed_loop"), "sim"),
+    **dict.fromkeys(("ClosedLoopStudy", "closed_loop_study"), "study"),
+}
 
 __all__ = ["StageError", "StageModelError", "StageParameterError", "StageSignalError",
            "StageSimulationError", "CALIBRATED", "TABLE2", "ParamInfo", "StageParams",
            "load_params", "Encoder", "FrictionModel", "HBridge", "StageModel", "build_stage",
            "FrictionChange", "Obstruction", "Wall", "PAPER_K", "Controller", "Measurement",
            "PDController", "PDState", "PIDController", "FeedforwardPD", "OpenLoop", "Homing",
-           "ModeSwitch", "ClosedLoopResult", "StepMetrics", "step_metrics", "make_plant_stepper", "run_closed_loop", "PWM",
-           "PWMMode", "PWMRun", "run_pwm", "ClosedLoopStudy", "closed_loop_study", "__version__"]
+           "ModeSwitch", "ClosedLoopResult", "StepMetrics", "step_metrics",
+           "make_plant_stepper", "run_closed_loop", "PWM", "PWMMode", "PWMRun", "run_pwm",
+           "ClosedLoopStudy", "closed_loop_study", "__version__"]
+
+if TYPE_CHECKING:  # pragma: no cover - what the names are, for type checkers
+    from .control import (PAPER_K, Controller, FeedforwardPD, Homing, Measurement, ModeSwitch,
+                          OpenLoop, PDController, PDState, PIDController)
+    from .encoder import Encoder
+    from .errors import (StageError, StageModelError, StageParameterError, StageSignalError,
+                         StageSimulationError)
+    from .model import FrictionModel, HBridge, StageModel, build_stage
+    from .obstruction import FrictionChange, Obstruction, Wall
+    from .params import CALIBRATED, TABLE2, ParamInfo, StageParams, load_params
+    from .pwm import PWM, PWMMode, PWMRun, run_pwm
+    from .results import ClosedLoopResult, StepMetrics, step_metrics
+    from .sim import make_plant_stepper, run_closed_loop
+    from .study import ClosedLoopStudy, closed_loop_study
+
+
+def __getattr__(name: str) -> Any:
+    where = _WHERE.get(name)
+    if where is None:
+        if name.startswith("__"):
+            raise AttributeError(f"module 'stages' has no attribute {name!r}")
+        try:  # a submodule (stages.identify, stages.cli ...), as after an explicit import
+            return importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise
+            raise AttributeError(f"module 'stages' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(f".{where}", __name__), name)
+    globals()[name] = value  # resolved once; later lookups are plain attribute reads
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_WHERE))

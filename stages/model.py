@@ -36,8 +36,10 @@ Examples
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+import os
+from dataclasses import dataclass, field, fields
 from enum import Enum
+from pathlib import Path
 from typing import Any, ClassVar, Mapping
 
 import numpy as np
@@ -288,11 +290,8 @@ def _check_structure(built: StageParams, p: StageParams) -> None:
                               "change it")
 
 
-@functools.lru_cache(maxsize=16)
-def _compile(friction: FrictionModel, exponent: float, wall_side: int | None) -> ODESystem:
-    """Compile the stage structure once per structural choice (values are parameters).
-
-    ``exponent`` is the set's ``friction_exponent``: 0 compiles the flat static band law."""
+def _stage_model(friction: FrictionModel, exponent: float, wall_side: int | None) -> Model:
+    """The stage's component model for one structural choice (its defaults: CALIBRATED)."""
     p = CALIBRATED.replace(friction_exponent=exponent)
     V = Input("V", "V", "commanded motor voltage (before the H-bridge saturation)")
     P = Input("P", "N", "load force on the carriage, opposing positive motion")
@@ -326,13 +325,46 @@ def _compile(friction: FrictionModel, exponent: float, wall_side: int | None) ->
         ground.append(wall.flange_a)
     m.connect(*nut)
     m.connect(*ground)
-    system = m.compile()
+    return m
+
+
+def _derive(friction: FrictionModel, exponent: float, wall_side: int | None) -> ODESystem:
+    system = _stage_model(friction, exponent, wall_side).compile()
     return system if wall_side is None else close_contact(system, "wall", wall_side)
+
+
+def _causality(friction: FrictionModel, exponent: float, wall_side: int | None) -> Any:
+    """The causal bond graph of a stage loaded from the system cache (rebuilt on first use;
+    the wall's contact closure changes equations only, not the graph)."""
+    return _stage_model(friction, exponent, wall_side).bond_graph().causality()
+
+
+# the modules whose code shapes the stage's equations (bondgraph's own are always hashed)
+_SOURCES = tuple(str(Path(__file__).resolve().parent / f)
+                 for f in ("model.py", "obstruction.py", "params.py"))
+
+
+@functools.lru_cache(maxsize=16)
+def _compile(friction: FrictionModel, exponent: float, wall_side: int | None,
+             cache: str | bool | None = None) -> ODESystem:
+    """Compile the stage structure once per structural choice (values are parameters), or load
+    it from the persistent system cache (:mod:`bondgraph.syscache`).
+
+    ``exponent`` is the set's ``friction_exponent``: 0 compiles the flat static band law."""
+    from bondgraph.syscache import cached_system
+    key = {"model": "stages.model", "friction": friction.value, "exponent": exponent,
+           "wall_side": wall_side,
+           "defaults": {f.name: getattr(CALIBRATED, f.name) for f in fields(CALIBRATED)
+                        if f.name != "info"}}  # info: provenance texts, not the model
+    return cached_system(key, functools.partial(_derive, friction, exponent, wall_side),
+                         cache=cache, sources=_SOURCES,
+                         causality=functools.partial(_causality, friction, exponent, wall_side))
 
 
 def build_stage(params: StageParams = CALIBRATED, *, friction: FrictionModel = FrictionModel.SMOOTH,
                 obstruction: Obstruction | None = None, ppr: int = 500,
-                quadrature: int = 4) -> StageModel:
+                quadrature: int = 4, cache: str | os.PathLike[str] | bool | None = None
+                ) -> StageModel:
     """Build (compile) the linear stage.
 
     Parameters
@@ -349,6 +381,12 @@ def build_stage(params: StageParams = CALIBRATED, *, friction: FrictionModel = F
         added.
     ppr, quadrature : int
         Encoder lines per revolution [1/rev] and edges per line [-].
+    cache : path or bool, optional
+        Directory of the persistent cache of derived systems (:mod:`bondgraph.syscache`;
+        default ``$BONDGRAPH_SYSTEM_CACHE`` or ``systems/`` under ``$BONDGRAPH_CACHE`` /
+        ``$XDG_CACHE_HOME/bondgraph`` / ``~/.cache/bondgraph``); ``False`` derives the
+        equations without it. A first build derives them (about 0.3-1 s of sympy) and stores
+        them; later processes load them in milliseconds. The numbers are bit-identical.
 
     Returns
     -------
@@ -371,7 +409,11 @@ def build_stage(params: StageParams = CALIBRATED, *, friction: FrictionModel = F
                               f"{obstruction!r}")
     _check_structure(params, params)
     wall = obstruction.wall if obstruction is not None else None
-    base = _compile(friction, params.friction_exponent, None if wall is None else wall.side)
+    if cache is not None and not isinstance(cache, (bool, str, os.PathLike)):
+        raise StageModelError(f"build_stage: cache must be a directory, True or False, got "
+                              f"{cache!r}")
+    base = _compile(friction, params.friction_exponent, None if wall is None else wall.side,
+                    cache if cache is None or isinstance(cache, bool) else os.fspath(cache))
     probe = StageModel(base, params, friction, Encoder.for_params(params, ppr, quadrature),
                        obstruction=obstruction)
     system = base.with_parameters(probe.parameter_values(params))
