@@ -214,8 +214,8 @@ def _same(a: "ODESystem", b: "ODESystem") -> bool:
 def _read(path: Path, key: str) -> dict[str, Any] | None:
     try:
         text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        return None
+    except (FileNotFoundError, NotADirectoryError):
+        return None  # a miss
     doc = json.loads(text)
     if not isinstance(doc, dict) or doc.get("key") != key or doc.get("format") != FORMAT:
         raise ValueError("the entry's key or format does not match its name")
