@@ -3,7 +3,9 @@
 * ``import bondgraph`` (lazy public names) and, as its floor, ``import sympy, numpy``;
 * the symbolic core's first names (``from bondgraph import BondGraph, R, C ...``);
 * a small model's first compile (the RC circuit) and ``stages.build_stage(CALIBRATED)``,
-  each timed after its imports;
+  each timed after its imports; the stage with a cold and with a warm system cache
+  (:mod:`bondgraph.syscache`, a fresh temporary directory per process, or one filled before),
+  and ``import stages.model`` + ``build_stage`` together (warm cache);
 * the first compiled C module of the RC circuit with a cold cache: a plain shared library
   loaded with cffi's ABI mode (the default) against the CPython extension (``build="api"``)
   in the same run;
@@ -36,6 +38,8 @@ _RC = ("from bondgraph.library import rc_circuit; import time; t = time.perf_cou
        "rc_circuit().compile(); print(time.perf_counter() - t)")
 _STAGE = ("import stages.model as sm, time; t = time.perf_counter(); "
           "sm.build_stage(sm.CALIBRATED); print(time.perf_counter() - t)")
+_STAGE_ALL = ("import time; t = time.perf_counter(); import stages.model as sm; "
+              "sm.build_stage(sm.CALIBRATED); print(time.perf_counter() - t)")
 _CMOD = ("from bondgraph.library import rc_circuit; from bondgraph.codegen.cmodule import "
          "c_module; import time; s = rc_circuit().compile(); t = time.perf_counter(); "
          "c_module(s, mode={mode!r}); print(time.perf_counter() - t)")
@@ -72,14 +76,16 @@ def _fresh(code: str, env: dict[str, str] | None = None) -> str:
     return done.stdout.strip().splitlines()[-1]
 
 
-def _median_fresh(code: str, repeat: int, cold_cache: bool = False) -> float:
+def _median_fresh(code: str, repeat: int, cold_cache: bool = False,
+                  env: dict[str, str] | None = None) -> float:
     vals = []
     for _ in range(repeat):
         if cold_cache:
             with tempfile.TemporaryDirectory() as cache:
-                vals.append(float(_fresh(code, {"BONDGRAPH_CACHE": cache})))
+                vals.append(float(_fresh(code, {"BONDGRAPH_CACHE": cache,
+                                                "BONDGRAPH_SYSTEM_CACHE": cache})))
         else:
-            vals.append(float(_fresh(code)))
+            vals.append(float(_fresh(code, env)))
     return statistics.median(vals)
 
 
@@ -88,7 +94,12 @@ def rows(repeat: int) -> list[dict[str, Any]]:
     t_floor = _median_fresh(_FLOOR, repeat)
     t_core = _median_fresh(_CORE, repeat)
     t_rc = _median_fresh(_RC, repeat)
-    t_stage = _median_fresh(_STAGE, repeat)
+    t_cold = _median_fresh(_STAGE, repeat, cold_cache=True)
+    with tempfile.TemporaryDirectory() as warm:
+        env = {"BONDGRAPH_SYSTEM_CACHE": warm}
+        _fresh(_STAGE, env)  # fills the cache
+        t_stage = _median_fresh(_STAGE, repeat, env=env)
+        t_all = _median_fresh(_STAGE_ALL, repeat, env=env)
     t_abi = _median_fresh(_CMOD.format(mode="abi"), repeat, cold_cache=True)
     t_api = _median_fresh(_CMOD.format(mode="api"), max(1, repeat // 2), cold_cache=True)
     calls = [float(v) * 1e6 for v in _fresh(_CALLS).split()]
@@ -101,8 +112,13 @@ def rows(repeat: int) -> list[dict[str, Any]]:
              ok=None),
         dict(name="RC circuit: first compile (after imports)", value=t_rc, unit="s",
              target="", ok=None),
-        dict(name="build_stage(CALIBRATED) (after imports)", value=t_stage, unit="s",
-             target="<= 0.3 s", ok=t_stage <= 0.3),
+        dict(name="build_stage(CALIBRATED) (after imports), warm system cache", value=t_stage,
+             unit="s", target="<= 0.3 s", ok=t_stage <= 0.3),
+        dict(name="  baseline: same, cold system cache (derived with sympy)", value=t_cold,
+             unit="s", target="", ok=None),
+        dict(name="  speed-up", value=t_cold / t_stage, unit="x", target="", ok=None),
+        dict(name="import stages.model + build_stage, warm cache", value=t_all, unit="s",
+             target="", ok=None),
         dict(name="first C module, cold cache (RC, shared library)", value=t_abi, unit="s",
              target="<= 0.5 s", ok=t_abi <= 0.5),
         dict(name="  baseline: as a CPython extension (build='api')", value=t_api, unit="s",
