@@ -277,9 +277,10 @@ class ODESystem:
         vals = self.parameter_vector(overrides)
         new = self._evolve(parameters=tuple(p.with_value(v) for p, v in
                                             zip(self.parameters, vals)))
-        dens = self.__dict__.get("_param_denominators")
-        if dens is not None:  # they depend on the equations only, not on the values
-            object.__setattr__(new, "_param_denominators", dens)
+        for k in ("_param_denominators", "_syscache_entry"):
+            got = self.__dict__.get(k)
+            if got is not None:  # they depend on the equations only, not on the values
+                object.__setattr__(new, k, got)
         return new
 
     def with_outputs(self, outputs: Mapping[str, Any]) -> "ODESystem":

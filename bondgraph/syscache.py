@@ -29,6 +29,13 @@ Robustness
     processes compiling the same model at once both end with a complete entry. A directory that
     cannot be written only costs the rebuild (with a warning).
 
+Artifacts: a system that came through the cache (loaded or stored) remembers its entry, and
+products derived from its equations alone are stored beside it under the same key
+(:func:`load_artifact` / :func:`store_artifact`): :func:`bondgraph.codegen.emit_c` keeps the
+generated C there, so a fresh process that loads the stage and its compiled module (from the
+codegen cache) runs no sympy at all before the first tick. ``with_parameters`` keeps the
+link (the C reads parameters from ``p[]``; their values are not in it).
+
 What is stored: names, states, inputs, parameters (values, units, ranges), rhs, outputs, bond
 values, component variables, loop reports and the parameter-only denominators. Systems with
 implicit algebraic blocks or hard stops are not stored (they are rebuilt each time). The causal
@@ -70,7 +77,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .odesystem import ODESystem
 
 __all__ = ["SystemCacheWarning", "cached_system", "system_cache_dir", "system_key",
-           "system_to_data", "system_from_data", "FORMAT"]
+           "system_to_data", "system_from_data", "load_artifact", "store_artifact", "FORMAT"]
 
 FORMAT = 1  #: version of the stored layout; part of the key
 
@@ -211,7 +218,52 @@ def _same(a: "ODESystem", b: "ODESystem") -> bool:
 
 
 # ---------------------------------------------------------------- the cache
-def _read(path: Path, key: str) -> dict[str, Any] | None:
+_MARK = "_syscache_entry"  # (directory, digest) of a system that came through the cache
+
+
+def _mark(system: "ODESystem", directory: Path, digest: str) -> "ODESystem":
+    object.__setattr__(system, _MARK, (str(directory), digest))  # a link, not state
+    return system
+
+
+def _artifact_path(system: "ODESystem", name: str) -> tuple[Path, str] | None:
+    mark = system.__dict__.get(_MARK)
+    if mark is None or not name.replace("-", "").replace("_", "").isalnum():
+        return None
+    return Path(mark[0]) / f"{name}-{mark[1][:40]}.json", mark[1]
+
+
+def load_artifact(system: "ODESystem", name: str) -> Any:
+    """The data stored as ``name`` beside the system's cache entry, or ``None`` (no entry, a
+    miss, or an unreadable file: then with a :class:`SystemCacheWarning`)."""
+    got = _artifact_path(system, name)
+    if got is None:
+        return None
+    path, digest = got
+    try:
+        data = _read(path, digest)
+    except Exception as exc:  # noqa: BLE001 - an unreadable artifact is rebuilt, never fatal
+        warnings.warn(f"system cache artifact {path} is unreadable ({type(exc).__name__}: "
+                      f"{exc}); rebuilding it", SystemCacheWarning, stacklevel=2)
+        return None
+    return data
+
+
+def store_artifact(system: "ODESystem", name: str, data: Any) -> None:
+    """Store JSON ``data`` as ``name`` beside the system's cache entry (nothing for a system
+    that did not come through the cache; a write error only warns)."""
+    got = _artifact_path(system, name)
+    if got is None:
+        return
+    path, digest = got
+    try:
+        _write(path.parent, path, {"format": FORMAT, "key": digest, "system": data})
+    except OSError as exc:
+        warnings.warn(f"cannot write the system cache artifact {path} ({exc})",
+                      SystemCacheWarning, stacklevel=2)
+
+
+def _read(path: Path, key: str) -> Any:
     try:
         text = path.read_text(encoding="utf-8")
     except (FileNotFoundError, NotADirectoryError):
@@ -219,10 +271,7 @@ def _read(path: Path, key: str) -> dict[str, Any] | None:
     doc = json.loads(text)
     if not isinstance(doc, dict) or doc.get("key") != key or doc.get("format") != FORMAT:
         raise ValueError("the entry's key or format does not match its name")
-    data = doc["system"]
-    if not isinstance(data, dict):
-        raise ValueError("no system in the entry")
-    return data
+    return doc["system"]
 
 
 def _write(directory: Path, path: Path, doc: dict[str, Any]) -> None:
@@ -286,7 +335,10 @@ def cached_system(key: Any, build: Callable[[], "ODESystem"], *,
         data = _read(path, digest)
         if data is not None:
             from .odesystem import Deferred
-            return system_from_data(data, None if causality is None else Deferred(causality))
+            if not isinstance(data, dict):
+                raise ValueError("no system in the entry")
+            return _mark(system_from_data(data, None if causality is None else
+                                          Deferred(causality)), directory, digest)
     except Exception as exc:  # noqa: BLE001 - any unreadable entry is rebuilt, never fatal
         warnings.warn(f"system cache entry {path} is unreadable ({type(exc).__name__}: "
                       f"{exc}); rebuilding it", SystemCacheWarning, stacklevel=2)
@@ -305,4 +357,5 @@ def cached_system(key: Any, build: Callable[[], "ODESystem"], *,
     except OSError as exc:
         warnings.warn(f"cannot write the system cache entry {path} ({exc}); the model is "
                       "derived again next time", SystemCacheWarning, stacklevel=2)
-    return system
+        return system
+    return _mark(system, directory, digest)

@@ -71,7 +71,10 @@ def test_loaded_stage_is_the_derived_one_bit_for_bit(tmp_path: Path, friction,
     # takes seconds of sympy) the generated C, byte for byte
     assert _numbers(loaded, obstruction is None) == _numbers(derived, obstruction is None)
     if friction is FrictionModel.SMOOTH and obstruction is None:
+        # one of the two is generated, the other read back from the artifact stored beside
+        # the entry: the round trip is byte for byte
         assert dataclasses.asdict(emit_c(loaded)) == dataclasses.asdict(emit_c(derived))
+        assert len(list(tmp_path.glob("emit_c-*.json"))) == 1
 
 
 def test_the_stage_from_the_cache_drives_the_same_closed_loop(tmp_path: Path) -> None:
@@ -120,6 +123,21 @@ def test_a_corrupt_entry_is_rebuilt_with_a_warning(tmp_path: Path) -> None:
             warnings.simplefilter("error")  # rewritten: a clean hit now
             hit = cached_system({"m": "rc"}, lambda: pytest.fail("rebuilt"), cache=tmp_path)
         assert hit.rhs == first.rhs
+
+
+def test_the_generated_c_is_kept_beside_the_entry(tmp_path: Path) -> None:
+    from bondgraph.library import rc_circuit
+    plain = emit_c(rc_circuit().compile())
+    s = cached_system({"m": "rc"}, lambda: rc_circuit().compile(), cache=tmp_path)
+    assert emit_c(s.with_parameters({})) == plain   # generated and stored (parameters: p[])
+    (art,) = tmp_path.glob("emit_c-*.json")
+    again = cached_system({"m": "rc"}, lambda: pytest.fail("rebuilt"), cache=tmp_path)
+    assert emit_c(again) == plain                    # read back
+    art.write_text("[1, 2")
+    again = cached_system({"m": "rc"}, lambda: pytest.fail("rebuilt"), cache=tmp_path)
+    with pytest.warns(SystemCacheWarning, match="artifact .* is unreadable"):
+        assert emit_c(again) == plain                # corrupt: generated again
+    assert json.loads(art.read_text())["system"]["rhs_body"] == plain.rhs_body
 
 
 def test_a_tampered_entry_never_becomes_code(tmp_path: Path) -> None:

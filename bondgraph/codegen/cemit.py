@@ -42,10 +42,11 @@ void rc_rhs(const double *x, const double *u, const double *p, double *dx)
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import re
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import sympy
 
@@ -306,8 +307,29 @@ def emit_c(system: "ODESystem", *, cse: bool = True, sparse: bool | None = None)
     key = ("emit_c", bool(cse), mode)
     got = cache.get(key)
     if got is None:
-        got = cache[key] = _emit(system, bool(cse), mode)
+        got = cache[key] = _stored_emit(system, bool(cse), mode)
     return got
+
+
+def _stored_emit(system: "ODESystem", cse: bool, sparse: bool) -> CFunctions:
+    """``_emit``, kept beside the system's entry of the persistent system cache (if it came
+    through it, :mod:`bondgraph.syscache`): the C depends on the equations and names only."""
+    from ..syscache import load_artifact, store_artifact
+    name = f"emit_c-{int(cse)}{int(sparse)}"
+    data = load_artifact(system, name)
+    if isinstance(data, dict):
+        try:
+            return CFunctions(**{k: _tuples(v) for k, v in data.items()})
+        except TypeError:
+            pass  # an entry of another layout: generate again (and overwrite it)
+    got = _emit(system, cse, sparse)
+    store_artifact(system, name, dataclasses.asdict(got))
+    return got
+
+
+def _tuples(v: Any) -> Any:
+    """JSON's lists back to the tuples of :class:`CFunctions`."""
+    return tuple(_tuples(x) for x in v) if isinstance(v, list) else v
 
 
 def _emit(system: "ODESystem", cse: bool, sparse: bool) -> CFunctions:
