@@ -20,7 +20,7 @@ True
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import Any, Sequence, cast
 
 import sympy
 
@@ -53,7 +53,8 @@ def _encode_node(e: sympy.Basic, ref: dict[sympy.Basic, int], nodes: list[Any]) 
     if isinstance(e, sympy.Dummy):
         raise ExprFormatError(f"dummy symbol {e} cannot be stored (its identity is per process)")
     if isinstance(e, sympy.Symbol):
-        node: list[Any] = ["S", e.name, {k: bool(v) for k, v in sorted(e._assumptions_orig.items())}]
+        given = e._assumptions_orig  # the assumptions it was created with (not the derived)
+        node: list[Any] = ["S", e.name, {k: bool(v) for k, v in sorted(given.items())}]
     elif isinstance(e, sympy.Integer):
         node = ["I", int(e)]
     elif isinstance(e, sympy.Rational):
@@ -70,7 +71,8 @@ def _encode_node(e: sympy.Basic, ref: dict[sympy.Basic, int], nodes: list[Any]) 
             if cls is not type(e):
                 raise ExprFormatError(f"{type(e).__name__} ({e}) is not in the table of "
                                       "storable expression classes")
-            node = ["A", type(e).__name__, [_encode_node(a, ref, nodes) for a in e.args]]
+            args: tuple[sympy.Basic, ...] = cast(sympy.Basic, e).args
+            node = ["A", type(e).__name__, [_encode_node(a, ref, nodes) for a in args]]
     nodes.append(node)
     ref[e] = len(nodes) - 1
     return len(nodes) - 1

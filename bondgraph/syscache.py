@@ -44,8 +44,9 @@ callable that rebuilds it, and the loaded system carries it as a
 :class:`~bondgraph.odesystem.Deferred` value, rebuilt only when something reads it.
 
 Directory: the ``cache`` argument, else ``$BONDGRAPH_SYSTEM_CACHE``, else ``systems/`` under
-:func:`bondgraph.codegen.cache_dir` (``$BONDGRAPH_CACHE``, ``$XDG_CACHE_HOME/bondgraph`` or
-``~/.cache/bondgraph``). ``cache=False`` or ``BONDGRAPH_SYSTEM_CACHE=off`` disables it.
+:func:`cache_root` (``$BONDGRAPH_CACHE``, ``$XDG_CACHE_HOME/bondgraph`` or
+``~/.cache/bondgraph``, shared with the compiled modules of :mod:`bondgraph.codegen`).
+``cache=False`` or ``BONDGRAPH_SYSTEM_CACHE=off`` disables it.
 
 Examples
 --------
@@ -76,8 +77,9 @@ from .errors import BondGraphError
 if TYPE_CHECKING:  # pragma: no cover
     from .odesystem import ODESystem
 
-__all__ = ["SystemCacheWarning", "cached_system", "system_cache_dir", "system_key",
-           "system_to_data", "system_from_data", "load_artifact", "store_artifact", "FORMAT"]
+__all__ = ["SystemCacheWarning", "cached_system", "cache_root", "system_cache_dir",
+           "system_key", "system_to_data", "system_from_data", "load_artifact",
+           "store_artifact", "FORMAT"]
 
 FORMAT = 1  #: version of the stored layout; part of the key
 
@@ -90,6 +92,16 @@ class _Unstorable(BondGraphError, ValueError):
     """The system holds something the cache does not store (it is then rebuilt each time)."""
 
 
+def cache_root() -> Path:
+    """The package's cache directory: ``$BONDGRAPH_CACHE``, ``$XDG_CACHE_HOME/bondgraph`` or
+    ``~/.cache/bondgraph`` (compiled modules, and ``systems/`` for derived systems)."""
+    env = os.environ.get("BONDGRAPH_CACHE")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg and os.path.isabs(xdg) else Path.home() / ".cache") / "bondgraph"
+
+
 def system_cache_dir(override: str | os.PathLike[str] | None = None) -> Path | None:
     """Directory of stored systems, or ``None`` when the cache is off (see the module notes)."""
     if override is not None:
@@ -99,8 +111,7 @@ def system_cache_dir(override: str | os.PathLike[str] | None = None) -> Path | N
         return None
     if env:
         return Path(env)
-    from .codegen.cffi_build import cache_dir
-    return cache_dir() / "systems"
+    return cache_root() / "systems"
 
 
 @functools.lru_cache(maxsize=8)
@@ -197,7 +208,8 @@ def system_from_data(data: dict[str, Any], causality: Any = None) -> "ODESystem"
                                    None if hi is None else float(hi), bool(excl))
                          for nm, v, unit, desc, lo, hi, excl in data["parameters"]),
         rhs=tuple(rhs),
-        outputs=tuple(Output(str(nm), e, str(unit)) for (nm, unit), e in zip(data["outputs"], outs)),
+        outputs=tuple(Output(str(nm), e, str(unit))
+                      for (nm, unit), e in zip(data["outputs"], outs)),
         causality=causality,
         bond_values=tuple(zip(bonds[0::2], bonds[1::2])),
         loops=tuple(LoopReport(tuple(map(str, el)), int(nv), int(nu), str(sol), bool(lin),

@@ -233,6 +233,9 @@ def test_cache_off(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("BONDGRAPH_SYSTEM_CACHE", str(tmp_path / "here"))
     assert system_cache_dir() == tmp_path / "here"
     monkeypatch.delenv("BONDGRAPH_SYSTEM_CACHE")
+    monkeypatch.delenv("BONDGRAPH_CACHE", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert system_cache_dir() == tmp_path / "xdg" / "bondgraph" / "systems"
     monkeypatch.setenv("BONDGRAPH_CACHE", str(tmp_path / "root"))
     assert system_cache_dir() == tmp_path / "root" / "systems"
     cached_system({"m": "rc"}, lambda: rc_circuit().compile(), cache=False)

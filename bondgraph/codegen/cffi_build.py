@@ -2,8 +2,9 @@
 
 A module is identified by the SHA-256 of its C source, its declarations, the compiler flags,
 the compiler, the cffi version and the Python ABI; the shared object is kept in
-:func:`cache_dir` (``$BONDGRAPH_CACHE`` or ``~/.cache/bondgraph``), so a second run, in the same
-or another process, loads it without compiling. Writes are atomic (build in a private temporary
+:func:`cache_dir` (``$BONDGRAPH_CACHE``, ``$XDG_CACHE_HOME/bondgraph`` or
+``~/.cache/bondgraph``), so a second run, in the same or another process, loads it without
+compiling. Writes are atomic (build in a private temporary
 directory, then rename), so concurrent processes never load a half-written file.
 
 Two ways to build, chosen per module:
@@ -56,11 +57,10 @@ class CompilerUnavailableError(CodegenError):
 
 
 def cache_dir(override: str | os.PathLike[str] | None = None) -> Path:
-    """Directory of compiled modules: ``override``, ``$BONDGRAPH_CACHE`` or ``~/.cache/bondgraph``."""
-    if override is not None:
-        return Path(override)
-    env = os.environ.get("BONDGRAPH_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "bondgraph"
+    """Directory of compiled modules: ``override``, ``$BONDGRAPH_CACHE``,
+    ``$XDG_CACHE_HOME/bondgraph`` or ``~/.cache/bondgraph``."""
+    from ..syscache import cache_root
+    return Path(override) if override is not None else cache_root()
 
 
 def _compiler() -> str | None:
