@@ -11,6 +11,11 @@
 * implicit blocks in the compiled C backend (bridge, grids with four capacitors): cold build,
   the first call at a parameter set (the block's LU), one rhs against the numpy backend.
 
+* ``--modulated N [N ...]``: n x n grids with one resistor replaced by a modulated one (an
+  input): the block's matrix varies with the input, so the generated C factors it densely at
+  every evaluation (kind ``direct``); the cost of one compiled rhs against the number of
+  unknowns, and its growth exponent (dense LU: 3).
+
 Usage: ``python benchmarks/bench_loops.py [--json] [--repeat N] [--quick] [--compiled-only]``
 (``--quick``: grids up to n = 10, no closed-form baseline; ``--compiled-only``: the compiled C
 rows alone). Prints a table; with ``--json`` one JSON document.
@@ -199,6 +204,63 @@ def compiled_rows(sizes: list[int], repeat: int) -> list[dict[str, Any]]:
     return rows
 
 
+def modulated_rows(sizes: list[int], repeat: int) -> list[dict[str, Any]]:
+    """Grids with a modulated resistor: one compiled rhs (a dense LU of the block at every
+    evaluation) against the block size."""
+    from dataclasses import dataclass
+    from typing import ClassVar
+
+    from bondgraph import Input, R
+    from bondgraph.codegen import Backend, emit_c, make_backend
+    from bondgraph.components.base import BuildContext, Component, Domain
+
+    @dataclass(frozen=True, eq=False, repr=False)
+    class ModulatedResistor(Component):
+        """``v = r(t) * i`` with the resistance an input ``r`` [Ohm]."""
+
+        name: str
+        r: Input = Input("r", "Ohm")
+        PORTS: ClassVar = (("p", Domain.ELECTRICAL), ("n", Domain.ELECTRICAL))
+
+        def build(self, ctx: BuildContext) -> None:
+            r = self.r.symbol
+            ctx.bg.connect(ctx.branch(self, self.p, self.n),  # type: ignore[attr-defined]
+                           R(ctx.qual(self), effort_law=lambda f: r * f,
+                             flow_law=lambda e: e / r, uses=[self.r]))
+    rows: list[dict[str, Any]] = []
+    pts: list[tuple[int, float]] = []
+    for n in sizes:
+        net = tuple(b for b in resistor_grid(n, capacitors=1) if b.name != "Rh1_0")
+        m = from_netlist(net, "modgrid")
+        rm = m.add(ModulatedResistor("Rm"))
+        comps = {c.name: c for c in m.components}
+        m.connect(rm.p, comps["Rv0_0"].n)
+        m.connect(rm.n, comps["Rv0_1"].n)
+        s = m.compile(algebraic="implicit")
+        kinds = emit_c(s).block_kinds
+        size = max(b.size for b in s.blocks)
+        with tempfile.TemporaryDirectory() as cache:
+            t0 = time.perf_counter()
+            be = make_backend(s, Backend.C, fallback=False, cache=cache)
+            t_build = time.perf_counter() - t0
+        ev = be.rhs_evaluator()
+        ev.x[:] = s.x0 + 0.1
+        ev.u[:] = [2.0 if nm == "V" else 3.0 for nm in s.input_names]
+        t_w = median_time(ev.call, max(repeat * 20, 20))
+        pts.append((size, t_w))
+        rows += [dict(name=f"modulated grid {n}x{n}: block of {size} unknowns "
+                           f"({', '.join(sorted(set(kinds)))}), C build", value=t_build,
+                      unit="s", target="", ok=None),
+                 dict(name="  compiled rhs (CRhs.call; the block factored per call)",
+                      value=t_w * 1e6, unit="us", target="", ok=None)]
+    if len(pts) >= 2 and pts[-1][0] > pts[0][0]:
+        (n0, t0_), (n1, t1_) = pts[-2], pts[-1]  # the largest two: the asymptote
+        rows.append(dict(name=f"  growth exponent of the rhs, {n0} -> {n1} unknowns",
+                         value=math.log(t1_ / t0_) / math.log(n1 / n0), unit="", target="",
+                         ok=None))
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON document")
@@ -210,6 +272,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="print one compile time of the N x N grid with CAPS capacitors (pint "
                          "loaded first; for A/B runs against an exported older tree on "
                          "PYTHONPATH)")
+    ap.add_argument("--modulated", nargs="+", type=int, metavar="N",
+                    help="only the grids with a modulated resistor (dense LU per evaluation)")
     ap.add_argument("--cpu", action="store_true",
                     help="with --compile: also print the compile's CPU time on a second line")
     a = ap.parse_args(argv)
@@ -223,6 +287,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{time.perf_counter() - t0:.2f}")
         if a.cpu:
             print(f"cpu {time.process_time() - c0:.2f}")
+        return 0
+    if a.modulated:
+        rows = modulated_rows(a.modulated, a.repeat)
+        report("bondgraph: varying implicit blocks in compiled C", rows,
+               machine_meta(a.repeat), a.json)
         return 0
     if a.compiled_only:
         rows = compiled_rows([5, 10] if a.quick else [5, 10, 30], a.repeat)
