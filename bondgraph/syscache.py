@@ -216,6 +216,15 @@ def system_from_data(data: dict[str, Any], causality: Any = None) -> "ODESystem"
                                str(why)) for el, nv, nu, sol, lin, why in data["loops"]),
         variables=tuple(Output(str(nm), e, str(unit))
                         for (nm, unit), e in zip(data["variables"], var)))
+    known = (set(system.state_symbols) | set(system.input_symbols)
+             | set(system.parameter_symbols))
+    for e in (*system.rhs, *outs, *var, *bonds, *dens):
+        stray = e.free_symbols - known
+        if stray:  # every printer (lambdify's too) then only sees the system's own arguments
+            raise ValueError(f"an expression uses {sorted(map(str, stray))}, which are not "
+                             "states, inputs or parameters")
+    if any(e.free_symbols - set(system.parameter_symbols) for e in dens):
+        raise ValueError("a parameter denominator uses more than parameters")
     fn = sympy.lambdify([list(system.parameter_symbols)], list(dens), modules="math")
     object.__setattr__(system, "_param_denominators", (tuple(dens), fn))  # a cache
     return system

@@ -125,6 +125,22 @@ def test_a_corrupt_entry_is_rebuilt_with_a_warning(tmp_path: Path) -> None:
         assert hit.rhs == first.rhs
 
 
+def test_an_entry_with_a_stray_symbol_is_rejected(tmp_path: Path) -> None:
+    # lambdify prints a symbol that is not one of its arguments by its name: a name in the
+    # file must never reach a printer, so any symbol besides the system's own is refused
+    from bondgraph.library import rc_circuit
+    cached_system({"m": "rc"}, lambda: rc_circuit().compile(), cache=tmp_path)
+    entry = _entry(tmp_path)
+    doc = json.loads(entry.read_text())
+    table = doc["system"]["expressions"]
+    table["nodes"].append(["S", "__import__('os').getcwd()", {"real": True}])
+    table["roots"][1] = len(table["nodes"]) - 1      # the first rhs
+    entry.write_text(json.dumps(doc))
+    with pytest.warns(SystemCacheWarning, match=r"uses \[\"__import__"):
+        got = cached_system({"m": "rc"}, lambda: rc_circuit().compile(), cache=tmp_path)
+    assert got.rhs == rc_circuit().compile().rhs
+
+
 def test_the_generated_c_is_kept_beside_the_entry(tmp_path: Path) -> None:
     from bondgraph.library import rc_circuit
     plain = emit_c(rc_circuit().compile())

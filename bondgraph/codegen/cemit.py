@@ -319,12 +319,25 @@ def _stored_emit(system: "ODESystem", cse: bool, sparse: bool) -> CFunctions:
     data = load_artifact(system, name)
     if isinstance(data, dict):
         try:
-            return CFunctions(**{k: _tuples(v) for k, v in data.items()})
+            got = CFunctions(**{k: _tuples(v) for k, v in data.items()})
         except TypeError:
             pass  # an entry of another layout: generate again (and overwrite it)
+        else:
+            if _well_typed(got):
+                return got
     got = _emit(system, cse, sparse)
     store_artifact(system, name, dataclasses.asdict(got))
     return got
+
+
+def _well_typed(cf: CFunctions) -> bool:
+    kinds = {"str": str, "int": int, "bool": bool}
+    for f in dataclasses.fields(cf):
+        v = getattr(cf, f.name)
+        want = kinds.get(str(f.type), tuple)
+        if type(v) is not want:
+            return False
+    return True
 
 
 def _tuples(v: Any) -> Any:
