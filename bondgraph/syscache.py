@@ -218,11 +218,11 @@ def system_from_data(data: dict[str, Any], causality: Any = None) -> "ODESystem"
                         for (nm, unit), e in zip(data["variables"], var)))
     known = (set(system.state_symbols) | set(system.input_symbols)
              | set(system.parameter_symbols))
-    for e in (*system.rhs, *outs, *var, *bonds, *dens):
-        stray = e.free_symbols - known
-        if stray:  # every printer (lambdify's too) then only sees the system's own arguments
-            raise ValueError(f"an expression uses {sorted(map(str, stray))}, which are not "
-                             "states, inputs or parameters")
+    # every symbol of the table (a walk of the table, not of the trees: they share nodes)
+    used = {sympy.Symbol(n[1], **n[2]) for n in data["expressions"]["nodes"] if n[0] == "S"}
+    if used - known:  # every printer (lambdify's too) then only sees the system's arguments
+        raise ValueError(f"an expression uses {sorted(map(str, used - known))}, which are "
+                         "not states, inputs or parameters")
     if any(e.free_symbols - set(system.parameter_symbols) for e in dens):
         raise ValueError("a parameter denominator uses more than parameters")
     fn = sympy.lambdify([list(system.parameter_symbols)], list(dens), modules="math")
