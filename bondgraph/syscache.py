@@ -38,7 +38,8 @@ link (the C reads parameters from ``p[]``; their values are not in it).
 
 What is stored: names, states, inputs, parameters (values, units, ranges), rhs, outputs, bond
 values, component variables, loop reports and the parameter-only denominators. Systems with
-implicit algebraic blocks or hard stops are not stored (they are rebuilt each time). The causal
+implicit algebraic blocks or hard stops, or whose expressions use a symbol that is not one of
+their states, inputs or parameters, are not stored (they are rebuilt each time). The causal
 bond graph (element objects) is not stored: give ``causality``, a zero-argument picklable
 callable that rebuilds it, and the loaded system carries it as a
 :class:`~bondgraph.odesystem.Deferred` value, rebuilt only when something reads it.
@@ -161,6 +162,12 @@ def system_to_data(system: "ODESystem") -> dict[str, Any]:
         table = encode(exprs)
     except ExprFormatError as exc:
         raise _Unstorable(str(exc)) from None
+    names = {n[1] for n in table["nodes"] if n[0] == "S"}
+    stray = names - set(system.state_names) - set(system.input_names) - set(
+        system.parameter_names)
+    if stray:  # loading refuses these (see system_from_data): not stored at all
+        raise _Unstorable(f"system {system.name!r} uses {sorted(stray)}, which are not its "
+                          "states, inputs or parameters")
     return {
         "name": system.name,
         "states": [[s.name, s.start, s.unit, s.element] for s in system.states],

@@ -55,8 +55,7 @@ def _numbers(system, jacobian: bool = True) -> bytes:
 
 
 @pytest.mark.parametrize("friction, obstruction", [
-    (FrictionModel.SMOOTH, None), (FrictionModel.STICK_SLIP, None),
-    (FrictionModel.SMOOTH, Obstruction(wall=Wall(position=0.01)))])
+    (FrictionModel.SMOOTH, None), (FrictionModel.STICK_SLIP, None)])
 def test_loaded_stage_is_the_derived_one_bit_for_bit(tmp_path: Path, friction,
                                                      obstruction) -> None:
     build = _stage_builder(friction, obstruction)
@@ -75,6 +74,15 @@ def test_loaded_stage_is_the_derived_one_bit_for_bit(tmp_path: Path, friction,
         # the entry: the round trip is byte for byte
         assert dataclasses.asdict(emit_c(loaded)) == dataclasses.asdict(emit_c(derived))
         assert len(list(tmp_path.glob("emit_c-*.json"))) == 1
+
+
+def test_a_system_with_foreign_symbols_is_not_stored(tmp_path: Path) -> None:
+    # the wall stage's component variables still read the contact input that close_contact
+    # substituted away from rhs and outputs: such a system is derived every time
+    build = _stage_builder(obstruction=Obstruction(wall=Wall(position=0.01)))
+    s = cached_system({"t": "wall"}, build, cache=tmp_path)
+    assert not list(tmp_path.glob("*.json"))
+    assert "wall.force" in s.output_names
 
 
 def test_the_stage_from_the_cache_drives_the_same_closed_loop(tmp_path: Path) -> None:
@@ -103,7 +111,8 @@ def test_a_loaded_stage_rebuilds_its_causal_graph_on_first_read(tmp_path: Path) 
          "t = pickle.loads(pickle.dumps(s)); c = s.causality; "
          "print(json.dumps([lazy, t.rhs == s.rhs, list(t.causality.setter), list(c.setter), "
          "sorted(e.name for e in c.topology.elements)]))"],
-        capture_output=True, text=True, check=True)
+        capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-3000:]
     lazy, unpickled, setter_unpickled, setter, names = json.loads(out.stdout)
     assert lazy == "Deferred" and unpickled is True
     assert setter == setter_unpickled == list(fresh.causality.setter)
@@ -272,5 +281,6 @@ def test_lazy_stages_package_exports_every_name() -> None:
     out = subprocess.run([sys.executable, "-c",
                           "import sys, stages.model; print('stages.sim' in sys.modules, "
                           "'stages.study' in sys.modules)"],
-                         capture_output=True, text=True, check=True)
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.split() == ["False", "False"]
