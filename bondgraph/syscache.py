@@ -51,9 +51,8 @@ Directory: the ``cache`` argument, else ``$BONDGRAPH_SYSTEM_CACHE``, else ``syst
 
 Examples
 --------
->>> import tempfile
 >>> from bondgraph.library import rc_circuit
->>> d = tempfile.mkdtemp()
+>>> d = "systems-demo"        # a directory of its own (default: the user's cache directory)
 >>> first = cached_system({"model": "rc"}, lambda: rc_circuit().compile(), cache=d)
 >>> again = cached_system({"model": "rc"}, lambda: rc_circuit().compile(), cache=d)
 >>> again.rhs == first.rhs, again.causality is None
@@ -347,7 +346,6 @@ def cached_system(key: Any, build: Callable[[], "ODESystem"], *,
 
     Examples
     --------
-    >>> import tempfile
     >>> from bondgraph.library import rc_circuit
     >>> s = cached_system({"model": "rc"}, lambda: rc_circuit().compile(), cache=False)
     >>> s.state_names
