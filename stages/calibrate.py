@@ -285,8 +285,9 @@ def step_response(stage: Any, params: Any = None, *, step: float = 1e-3,
 
 
 def twin_features(stage: Any, params: Any = None, *, runs: list[OpenLoopRun] | None = None,
-                  step: Any = None) -> dict[str, float]:
-    """The twin's values of every :data:`PAPER_TARGETS` quantity (and a few more)."""
+                  step: Any = None, kp: float = STEP_GAIN) -> dict[str, float]:
+    """The twin's values of every :data:`PAPER_TARGETS` quantity (and a few more); ``kp`` is
+    the Fig. 3 gain [V/m] (used when ``step`` is not given)."""
     runs = open_loop_runs(stage, params) if runs is None else runs
     by_v = {r.voltage: r for r in runs}
     feats = {"v_term_+24": by_v[24.0].terminal, "v_term_-24": by_v[-24.0].terminal}
@@ -298,16 +299,16 @@ def twin_features(stage: Any, params: Any = None, *, runs: list[OpenLoopRun] | N
     feats["ol_low_speed"] = max(low) if low else math.nan
     feats.update(PHYSICAL_BOUND.features(stage.params if params is None else params,
                                          {r.voltage: r.terminal for r in runs}))
-    m = step_metrics(*_step_arrays(stage, params, step), step=1e-3)
+    m = step_metrics(*_step_arrays(stage, params, step, kp), step=1e-3)
     feats.update({"step_peak_velocity": m.peak_velocity, "step_overshoot": m.overshoot,
                   "step_settling": m.settling, "step_sse": m.steady_state_error,
                   "step_leaves_saturation": m.leaves_saturation})
     return feats
 
 
-def _step_arrays(stage: Any, params: Any, step: Any
+def _step_arrays(stage: Any, params: Any, step: Any, kp: float = STEP_GAIN
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    res = step_response(stage, params) if step is None else step
+    res = step_response(stage, params, kp=kp) if step is None else step
     return res.t, res.x, res.v, res.u
 
 
@@ -393,8 +394,8 @@ def flat_band(p: Any, band: float = BAND) -> Any:
 
 def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
               targets: Sequence[Target] = PAPER_TARGETS, max_nfev: int = 40,
-              progress: bool = True, bound: PhysicalBound | None = PHYSICAL_BOUND
-              ) -> CalibrationReport:
+              progress: bool = True, bound: PhysicalBound | None = PHYSICAL_BOUND,
+              bridge: Any = None, step_gain: float = STEP_GAIN) -> CalibrationReport:
     """Fit the twin to the paper's reported numbers.
 
     Parameters
@@ -417,6 +418,12 @@ def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
         Physical plausibility bound added to the targets (default
         :data:`stages.plausible.PHYSICAL_BOUND`: <= 30 W at +-24 V, stall <= 12 A, Ka = Kb);
         ``None`` fits the paper's numbers alone.
+    bridge : stages.model.BridgeMode, optional
+        H-bridge structure of the fitted twin (default ``AVERAGED``; ``ONE_QUADRANT``: the
+        VNH5019's PWM-pin drive, see ``docs/stage.md``, "What it takes to meet every Sec. 3-4
+        number").
+    step_gain : float
+        The Fig. 3 gain K [V/m] (default :data:`STEP_GAIN`, 0.1 V/um).
 
     Returns
     -------
@@ -431,9 +438,16 @@ def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
     >>> Target("x", 1.0, "s", 0.1, "here").met(1.05)
     True
     """
-    from .model import build_stage
+    from .model import BridgeMode, build_stage
     from .params import CALIBRATED
 
+    bridge = BridgeMode.AVERAGED if bridge is None else bridge
+    if not isinstance(bridge, BridgeMode):
+        raise CalibrationError(f"calibrate: bridge must be a stages.model.BridgeMode, got "
+                               f"{bridge!r}")
+    if not (isinstance(step_gain, (int, float)) and math.isfinite(step_gain) and step_gain > 0):
+        raise CalibrationError(f"calibrate: step_gain must be a positive number [V/m], got "
+                               f"{step_gain!r}")
     if not (isinstance(max_nfev, int) and not isinstance(max_nfev, bool) and max_nfev >= 1):
         raise CalibrationError(f"calibrate: max_nfev must be a positive integer, got "
                                f"{max_nfev!r}")
@@ -442,7 +456,7 @@ def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
         raise CalibrationError(f"calibrate: cannot fit {', '.join(map(repr, bad)) or 'nothing'};"
                                f" choose from {', '.join(BOUNDS)}")
     p0 = flat_band(CALIBRATED if initial is None else initial)
-    stage = build_stage(p0)
+    stage = build_stage(p0, bridge=bridge)
     specs = []
     for n in free:
         lo, hi = BOUNDS[n]
@@ -466,20 +480,22 @@ def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
 
     def residuals(vals: dict[str, float]) -> np.ndarray:
         try:
-            feats = twin_features(stage, params_of(vals))
+            feats = twin_features(stage, params_of(vals), kp=step_gain)
         except StageError:
             return np.full(len(targets), 1e3)
         return np.array([tg.residual(feats[tg.name]) for tg in targets])
 
-    before = twin_features(stage, p0)
+    before = twin_features(stage, p0, kp=step_gain)
     fit = least_squares_fit(residuals, specs, sigma_known=True, max_nfev=max_nfev,
                             progress=progress, labels=[t.name for t in targets], diff_step=1e-3)
     pf = params_of(fit.values)
-    after = twin_features(stage, pf)
+    after = twin_features(stage, pf, kp=step_gain)
     note = ("stage-twin calibrate: least squares to " + ", ".join(
         f"{t.name}={t.paper:g} {t.unit}" if t.band is None else
         f"{t.name} in {t.band[0]:g}-{t.band[1]:g} {t.unit}" for t in targets)
-        + f" (residual RMS {fit.residual_rms:.3g} tolerances)")
+        + f" (residual RMS {fit.residual_rms:.3g} tolerances)"
+        + ("" if bridge is BridgeMode.AVERAGED and step_gain == STEP_GAIN else
+           f"; twin with the {bridge.value} bridge, Fig. 3 gain K = {step_gain:.6g} V/m"))
     pf_named = pf.with_values(fit.values, name="calibrated", fitted_to=note)
     if tie_ka:
         pf_named = pf_named.with_values({"Ka": pf_named.Kb}, fitted_to="equal to the fitted Kb "

@@ -35,6 +35,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass, field
 from enum import Enum
@@ -61,7 +62,7 @@ from .errors import StageModelError
 from .obstruction import WALL_INPUT, Obstruction, WallContact, close_contact
 from .params import CALIBRATED, StageParams
 
-__all__ = ["FrictionModel", "StageModel", "build_stage", "HBridge"]
+__all__ = ["FrictionModel", "BridgeMode", "StageModel", "build_stage", "HBridge", "bridge_voltage"]
 
 
 class FrictionModel(Enum):
@@ -71,12 +72,58 @@ class FrictionModel(Enum):
     STICK_SLIP = "stick_slip"    # Karnopp: friction force as an input, fixed-step stepper
 
 
+class BridgeMode(Enum):
+    """How the H-bridge turns the command into the motor's terminal voltage (structural).
+
+    ``AVERAGED`` (default): the motor sees the saturated command at any current (a synchronous
+    bridge: it regenerates, so the back-EMF brakes whenever it exceeds the command).
+    ``ONE_QUADRANT``: the VNH5019 driven as the paper's hardware drives it, the direction on
+    INA/INB and the duty on the PWM pin. "A 0 on the PWM pin turns off both LS switches"
+    (VNH5019A-E datasheet, Sec. 2.4): in the off-time the current freewheels through the other
+    high side's body diode, so the bridge conducts only in the direction of the command's sign.
+    While the back-EMF ``E`` exceeds a command ``u`` of the same sign the current decays to zero
+    and the terminals float at ``E`` (the carriage coasts against friction); a command of the
+    other sign plugs (brakes) as in the averaged bridge. Averaged over the 20 kHz period:
+    ``V = max(u, E)`` for ``u >= 0`` and ``min(u, E)`` for ``u < 0``
+    (:func:`bridge_voltage`).
+    """
+
+    AVERAGED = "averaged"
+    ONE_QUADRANT = "one_quadrant"
+
+
+def bridge_voltage(command: Any, emf: Any, mode: BridgeMode = BridgeMode.AVERAGED) -> Any:
+    """Terminal voltage [V] of the bridge for a saturated ``command`` [V] and back-EMF ``emf``
+    [V] (numbers, arrays or sympy expressions).
+
+    Examples
+    --------
+    >>> bridge_voltage(10.0, 18.0), bridge_voltage(10.0, 18.0, BridgeMode.ONE_QUADRANT)
+    (10.0, 18.0)
+    >>> bridge_voltage(-5.0, 18.0, BridgeMode.ONE_QUADRANT)  # reversed command: plugs
+    -5.0
+    """
+    if mode is BridgeMode.AVERAGED:
+        return command
+    if isinstance(command, sympy.Basic) or isinstance(emf, sympy.Basic):
+        return sympy.Piecewise((sympy.Max(command, emf), command >= 0),
+                               (sympy.Min(command, emf), True))
+    u, e = np.asarray(command, dtype=float), np.asarray(emf, dtype=float)
+    out = np.where(u >= 0, np.maximum(u, e), np.minimum(u, e))
+    return float(out) if out.ndim == 0 else out
+
+
+#: Input of the one-quadrant bridge that :func:`_close_bridge` replaces by ``Kb * w``.
+_EMF_INPUT = "hbridge.emf"
+
+
 @dataclass(frozen=True, eq=False, repr=False)
 class HBridge(Component):
     """H-bridge as a controlled voltage source saturating at the supply voltage.
 
     ``v(p) - v(n) = min(max(V, -V_supply), V_supply)``. Connectors: ``p``, ``n``.
-    Inputs: ``command`` (the commanded voltage [V]). Parameters: ``V_supply`` [V] (> 0).
+    Inputs: ``command`` (the commanded voltage [V]); with ``mode = ONE_QUADRANT`` also ``emf``
+    (the motor's back-EMF [V], see :class:`BridgeMode`). Parameters: ``V_supply`` [V] (> 0).
     The switched 20 kHz bridge, for fidelity studies, is :mod:`stages.pwm` (a duty command ->
     switched voltage, its exact mean and ripple; :func:`stages.pwm.run_pwm`).
     """
@@ -84,6 +131,8 @@ class HBridge(Component):
     name: str
     command: Input = None  # type: ignore[assignment]
     V_supply: float = 24.0
+    mode: BridgeMode = BridgeMode.AVERAGED
+    emf: Input | None = None
     PORTS: ClassVar = (("p", Domain.ELECTRICAL), ("n", Domain.ELECTRICAL))
 
     def check(self) -> None:
@@ -93,13 +142,24 @@ class HBridge(Component):
         if not (isinstance(self.V_supply, (int, float)) and self.V_supply > 0):
             raise StageModelError(f"HBridge {self.name!r}: V_supply must be > 0 [V], got "
                                   f"{self.V_supply!r}")
+        if not isinstance(self.mode, BridgeMode):
+            raise StageModelError(f"HBridge {self.name!r}: mode must be a BridgeMode, got "
+                                  f"{self.mode!r}")
+        if self.mode is BridgeMode.ONE_QUADRANT and not isinstance(self.emf, Input):
+            raise StageModelError(f"HBridge {self.name!r}: a ONE_QUADRANT bridge needs emf, an "
+                                  "Input for the motor's back-EMF [V]")
 
     def build(self, ctx: BuildContext) -> None:
         q = ctx.qual(self)
         vs = Parameter(f"{q}.V_supply", float(self.V_supply), "V", "supply voltage")
         v = sympy.Min(sympy.Max(self.command.symbol, -vs.symbol), vs.symbol)
+        uses: tuple[Any, ...] = (vs, self.command)
+        if self.mode is BridgeMode.ONE_QUADRANT:
+            assert self.emf is not None
+            v = bridge_voltage(v, self.emf.symbol, self.mode)
+            uses += (self.emf,)
         ctx.bg.connect(ctx.branch(self, self.p, self.n),  # type: ignore[attr-defined]
-                       Se(q, v, unit="V", uses=(vs, self.command)))
+                       Se(q, v, unit="V", uses=uses))
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -216,6 +276,8 @@ class StageModel:
         State holding the carriage position [m].
     obstruction : Obstruction or None
         The obstruction it was built for.
+    bridge : BridgeMode
+        The H-bridge's structure (default ``AVERAGED``).
     """
 
     system: ODESystem
@@ -231,6 +293,7 @@ class StageModel:
     current_output: str = "ammeter.i"
     position_state: str = "position.s"
     obstruction: Obstruction | None = field(default=None, compare=False)
+    bridge: BridgeMode = BridgeMode.AVERAGED
 
     def parameter_values(self, params: StageParams | None = None) -> dict[str, float]:
         """ODE parameter values (by name) for a parameter set; no recompilation needed.
@@ -288,8 +351,24 @@ def _check_structure(built: StageParams, p: StageParams) -> None:
                               "change it")
 
 
+def _close_bridge(system: ODESystem) -> ODESystem:
+    """Feed the motor's back-EMF ``Kb * w`` into the one-quadrant bridge's ``emf`` input."""
+    w = system.state_symbols[system.state_index("motor.rotor.w")]
+    emf = system.parameter("motor.emf.k").symbol * w
+    sig = system.input_symbols[system.input_index(_EMF_INPUT)]
+    sub = {sig: emf}
+    with sympy.evaluate(False):     # as close_contact: no re-evaluation of the Min/Max above
+        return dataclasses.replace(
+            system, inputs=tuple(u for u in system.inputs if u.symbol != sig),
+            rhs=tuple(e.xreplace(sub) for e in system.rhs),
+            outputs=tuple(dataclasses.replace(o, expr=o.expr.xreplace(sub))
+                          for o in system.outputs),
+            bond_values=tuple((e.xreplace(sub), f.xreplace(sub)) for e, f in system.bond_values))
+
+
 @functools.lru_cache(maxsize=16)
-def _compile(friction: FrictionModel, exponent: float, wall_side: int | None) -> ODESystem:
+def _compile(friction: FrictionModel, exponent: float, wall_side: int | None,
+             bridge: BridgeMode = BridgeMode.AVERAGED) -> ODESystem:
     """Compile the stage structure once per structural choice (values are parameters).
 
     ``exponent`` is the set's ``friction_exponent``: 0 compiles the flat static band law."""
@@ -297,7 +376,9 @@ def _compile(friction: FrictionModel, exponent: float, wall_side: int | None) ->
     V = Input("V", "V", "commanded motor voltage (before the H-bridge saturation)")
     P = Input("P", "N", "load force on the carriage, opposing positive motion")
     m = Model("stage")
-    src = m.add(HBridge("hbridge", command=V, V_supply=p.V_supply))
+    emf = (Input(_EMF_INPUT, "V", "back-EMF seen by the bridge")
+           if bridge is BridgeMode.ONE_QUADRANT else None)
+    src = m.add(HBridge("hbridge", command=V, V_supply=p.V_supply, mode=bridge, emf=emf))
     gnd = m.add(Ground("gnd"))
     amm = m.add(CurrentSensor("ammeter"))
     mot = m.add(_StageMotor("motor", R=p.R, L=p.L, Kb=p.Kb, Ka=p.Ka, J=p.J))
@@ -327,12 +408,14 @@ def _compile(friction: FrictionModel, exponent: float, wall_side: int | None) ->
     m.connect(*nut)
     m.connect(*ground)
     system = m.compile()
+    if bridge is BridgeMode.ONE_QUADRANT:
+        system = _close_bridge(system)
     return system if wall_side is None else close_contact(system, "wall", wall_side)
 
 
 def build_stage(params: StageParams = CALIBRATED, *, friction: FrictionModel = FrictionModel.SMOOTH,
                 obstruction: Obstruction | None = None, ppr: int = 500,
-                quadrature: int = 4) -> StageModel:
+                quadrature: int = 4, bridge: BridgeMode = BridgeMode.AVERAGED) -> StageModel:
     """Build (compile) the linear stage.
 
     Parameters
@@ -349,6 +432,9 @@ def build_stage(params: StageParams = CALIBRATED, *, friction: FrictionModel = F
         added.
     ppr, quadrature : int
         Encoder lines per revolution [1/rev] and edges per line [-].
+    bridge : BridgeMode
+        ``AVERAGED`` (default, the shipped twin) or ``ONE_QUADRANT`` (opt-in: the VNH5019's
+        PWM-pin drive, no regenerative current; see :class:`BridgeMode`).
 
     Returns
     -------
@@ -369,11 +455,15 @@ def build_stage(params: StageParams = CALIBRATED, *, friction: FrictionModel = F
     if obstruction is not None and not isinstance(obstruction, Obstruction):
         raise StageModelError(f"build_stage: obstruction must be an Obstruction, got "
                               f"{obstruction!r}")
+    if not isinstance(bridge, BridgeMode):
+        raise StageModelError(f"build_stage: bridge must be a BridgeMode (AVERAGED or "
+                              f"ONE_QUADRANT), got {bridge!r}")
     _check_structure(params, params)
     wall = obstruction.wall if obstruction is not None else None
-    base = _compile(friction, params.friction_exponent, None if wall is None else wall.side)
+    base = _compile(friction, params.friction_exponent, None if wall is None else wall.side,
+                    bridge)
     probe = StageModel(base, params, friction, Encoder.for_params(params, ppr, quadrature),
-                       obstruction=obstruction)
+                       obstruction=obstruction, bridge=bridge)
     system = base.with_parameters(probe.parameter_values(params))
     # the lambdified functions take the parameters as arguments, so the new defaults can share
     # those of the structure (a cache of bondgraph.numeric; it saves seconds per build)
@@ -382,4 +472,5 @@ def build_stage(params: StageParams = CALIBRATED, *, friction: FrictionModel = F
     return StageModel(
         system, params, friction, probe.encoder,
         friction_input="bearing.f" if friction is FrictionModel.STICK_SLIP else None,
-        wall_input=WALL_INPUT if wall is not None else None, obstruction=obstruction)
+        wall_input=WALL_INPUT if wall is not None else None, obstruction=obstruction,
+        bridge=bridge)

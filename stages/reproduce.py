@@ -189,7 +189,8 @@ def identification_logs(p: Any, *, ramp_to: float = 10.0, ramp_time: float = 1.5
 
 
 def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
-              progress: bool = True, sweep_duration: float = 25.0) -> ReproductionReport:
+              progress: bool = True, sweep_duration: float = 25.0, bridge: Any = None,
+              step_gain: float = STEP_GAIN) -> ReproductionReport:
     """Reproduce Figs. 2-5 of the paper; write figures and ``report.md`` into ``outdir``.
 
     Parameters
@@ -202,6 +203,12 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
         Show a progress bar over the figures.
     sweep_duration : float
         Length of the Fig. 4 sweep [s] (25 s in the paper; shorter for quick checks).
+    bridge : stages.model.BridgeMode, optional
+        The H-bridge structure (default ``AVERAGED``, the shipped twin; ``ONE_QUADRANT`` for
+        the proposed set ``stages/data/calibrated_proposed.json``).
+    step_gain : float
+        The Fig. 3 gain K [V/m] (default :data:`stages.calibrate.STEP_GAIN`, 0.1 V/um; the
+        stiff PD of Figs. 4-5 keeps ``STEP_GAIN``).
 
     Returns
     -------
@@ -230,17 +237,24 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     from tqdm import tqdm
 
     from .identify import Drive, identify_friction
-    from .model import build_stage
+    from .model import BridgeMode, build_stage
     from .params import CALIBRATED
 
     if not (isinstance(sweep_duration, (int, float)) and math.isfinite(sweep_duration)
             and 0 < sweep_duration <= 600):
         raise ReproductionError(f"reproduce: sweep_duration must be a finite number in (0, 600]"
                                 f" [s] (the paper's sweep is 25 s), got {sweep_duration!r}")
+    bridge = BridgeMode.AVERAGED if bridge is None else bridge
+    if not isinstance(bridge, BridgeMode):
+        raise ReproductionError(f"reproduce: bridge must be a stages.model.BridgeMode, got "
+                                f"{bridge!r}")
+    if not (isinstance(step_gain, (int, float)) and math.isfinite(step_gain) and step_gain > 0):
+        raise ReproductionError(f"reproduce: step_gain must be a positive number [V/m] (the "
+                                f"paper's K = 0.1 read as 0.1 V/um is 1e5), got {step_gain!r}")
     p = CALIBRATED if params is None else params
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
-    stage = build_stage(p)
+    stage = build_stage(p, bridge=bridge)
     rows: list[ReproductionRow] = []
     figs: dict[str, Path] = {}
     n_scales = 40
@@ -316,8 +330,8 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
         f"{fid.carriage_forces(p.screw_ratio, p.xi)['b_neg']:.3g} N*s/m vs set "
         f"{p.b_pos:.3g} / {p.b_neg:.3g}"))
 
-    # ---- Fig. 3: closed-loop 1 mm step, K = 1e5 V/m, P only
-    stp = step_response(stage, p, step=1e-3, kp=STEP_GAIN, duration=0.6)
+    # ---- Fig. 3: closed-loop 1 mm step, K = 1e5 V/m (or step_gain), P only
+    stp = step_response(stage, p, step=1e-3, kp=step_gain, duration=0.6)
     bar.update(1)
     m = step_metrics(stp.t, stp.x, stp.v, stp.u, 1e-3, v_supply=p.V_supply)
     fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(6.4, 5))

@@ -88,13 +88,15 @@ StepperFactory = Callable[[StageModel, float, int, StageParams], PlantStepper]
 
 
 @functools.lru_cache(maxsize=8)
-def _c_backend(friction: FrictionModel, exponent: float, wall_side: int | None) -> Any:
+def _c_backend(friction: FrictionModel, exponent: float, wall_side: int | None,
+               bridge: Any = None) -> Any:
     """The compiled backend of one stage *structure* (parameter values are passed at run time;
     generating the C source takes about a second, so it is done once per structure). It is
     built as a CPython extension (``build="api"``): its tick is called 1000 times a second, and
     cffi's ABI mode costs about 0.2 us more per call (``benchmarks/bench_coldstart.py``)."""
-    return make_backend(_compile(friction, exponent, wall_side), Backend.C, fallback=False,
-                        build="api")
+    system = (_compile(friction, exponent, wall_side) if bridge is None
+              else _compile(friction, exponent, wall_side, bridge))
+    return make_backend(system, Backend.C, fallback=False, build="api")
 
 
 def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: StageParams, *,
@@ -143,7 +145,8 @@ def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: Stag
         if compiler_available():
             wall = model.obstruction.wall if model.obstruction is not None else None
             be = _c_backend(model.friction, model.params.friction_exponent,
-                            None if wall is None else wall.side)
+                            None if wall is None else wall.side,
+                            None if model.bridge.value == "averaged" else model.bridge)
             return be.ticker(dt, substeps=substeps, method=Method.RK4,
                              p=model.system.parameter_vector(values))
         warnings.warn("make_plant_stepper: no C compiler found (install gcc or clang); the "
