@@ -112,6 +112,8 @@ MECHANISMS = (
               viscous_share=0.25, strict_bands=True,
               note="one-quadrant drive, K free, viscous rise >= 25 %, the bands (settling, "
                    "low speed, 30 W) hard"),
+    Mechanism("one_quadrant_K_hard", {**BASE, "K": (4e4, 2.5e5)}, one_quadrant=True,
+              strict_bands=True, note="one-quadrant drive, K free, the bands hard"),
     Mechanism("averaged_band", dict(BASE), low_limit=BAND,
               note="the twin's structure, 'barely move' read as 'stays in the static band'"),
     Mechanism("averaged_nobound", dict(BASE), stall_bound=False, fixed={"P_max": 1e9},
@@ -301,8 +303,9 @@ def check_against_twin() -> None:
 
 
 def verify(path: str, bridge: str, step_gain: float) -> int:
-    """Every target on the twin itself (``stages.model``, compiled RK4 ticker), with residuals
-    in 10 % tolerances; returns 0 when all are met."""
+    """Every target on the twin itself (``stages.model``, compiled RK4 ticker), with misses in
+    10 % tolerances; returns 0 when every target is met (:meth:`stages.calibrate.Target.met`:
+    point targets within 10 %, bands strictly)."""
     from stages.calibrate import PAPER_TARGETS, PHYSICAL_BOUND, twin_features
     from stages.model import BridgeMode, build_stage
     from stages.params import load_params
@@ -312,23 +315,22 @@ def verify(path: str, bridge: str, step_gain: float) -> int:
     print(f"{path}: bridge {bridge}, Fig. 3 gain {step_gain:.6g} V/m")
     print("| target | paper | twin | miss [10 % tolerances] | met |")
     print("| --- | --- | --- | --- | --- |")
-    worst = 0.0
+    worst, ok = 0.0, True
     for t in tuple(PAPER_TARGETS) + PHYSICAL_BOUND.targets():
         v = f[t.name]
-        if t.band is not None:
+        if t.band is not None:        # a band: the distance outside it, per 10 % of its edge
             lo, hi = t.band
-            width = max(abs(lo), abs(hi)) * 0.1 if t.name.startswith(("ol_", "p_", "i_")) else \
-                (hi - lo) * 0.1 or 0.1
-            miss = (max(lo - v, 0.0) + max(v - hi, 0.0)) / width
+            miss = (max(lo - v, 0.0) + max(v - hi, 0.0)) / (0.1 * max(abs(lo), abs(hi)))
             paper = f"{lo:g}-{hi:g}"
         else:
             miss = abs(v - t.paper) / (0.1 * abs(t.paper))
             paper = f"{t.paper:g}"
-        worst = max(worst, miss)
+        worst, ok = max(worst, miss), ok and t.met(v)
         print(f"| {t.name} | {paper} {t.unit} | {v:.4g} | {miss:.2f} | "
-              f"{'yes' if miss <= 1 else 'no'} |")
-    print(f"worst miss {worst:.2f} (1.00 = 10 %)")
-    return 0 if worst <= 1 else 1
+              f"{'yes' if t.met(v) else 'no'} |")
+    print(f"worst miss {worst:.2f} (1.00 = 10 %); every target met (bands strictly): "
+          f"{'yes' if ok else 'no'}")
+    return 0 if ok else 1
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -63,12 +63,22 @@ __all__ = ["CalibrationError", "Target", "PAPER_TARGETS", "OPEN_LOOP_VOLTAGES",
            "open_loop_runs", "OpenLoopRun", "ClosedLoopRun", "closed_loop", "StepMetrics",
            "step_metrics", "step_response", "twin_features", "calibrate", "CalibrationReport",
            "STEP_GAIN", "BAND", "LOW_VOLTAGES", "write_calibration", "FREE_DEFAULT",
+           "PROPOSED_PATH", "PROPOSED_STEP_GAIN", "PROPOSED_STIFF_KD", "load_proposed",
            "PhysicalBound", "PHYSICAL_BOUND"]
 
 #: The 12 open-loop voltages of Fig. 2b [V].
 OPEN_LOOP_VOLTAGES = (24.0, 19.2, 14.4, 9.6, 4.8, 2.4, -2.4, -4.8, -9.6, -14.4, -19.2, -24.0)
 #: Proportional gain of the Fig. 3 step: K = 0.1 read as 0.1 V/um [V/m].
 STEP_GAIN = 1e5
+#: The proposed set (not the shipped one): ``stages/data/calibrated_proposed.json``, to be run
+#: with the one-quadrant bridge (``build_stage(p, bridge=BridgeMode.ONE_QUADRANT)``), the Fig. 3
+#: gain and the stiff PD's derivative gain below; ``docs/stage.md``, "What it takes to meet
+#: every Sec. 3-4 number".
+PROPOSED_PATH = "data/calibrated_proposed.json"
+#: Fig. 3 gain K fitted with the proposed set [V/m].
+PROPOSED_STEP_GAIN = 64986.52056974814
+#: Derivative gain of the stiff PD (Figs. 4-5) with the proposed set [V*s/m].
+PROPOSED_STIFF_KD = 3400.0
 #: Static band of Fig. 2a [m/s].
 BAND = 2.5e-3
 #: The runs of Fig. 2b that barely move [V].
@@ -504,6 +514,19 @@ def calibrate(initial: Any = None, *, free: Sequence[str] = FREE_DEFAULT,
     pf_named = pf_named.with_values(fc, fitted_to="stage-twin calibrate: Fs - b * 2.5 mm/s, so "
                                     "the curve is flat for |v| < 2.5 mm/s (Fig. 2a)")
     return CalibrationReport(pf_named, fit, targets, after, before)
+
+
+def load_proposed() -> Any:
+    """The proposed set :data:`PROPOSED_PATH` (a :class:`~stages.params.StageParams`).
+
+    Examples
+    --------
+    >>> load_proposed().name
+    'calibrated_proposed'
+    """
+    from .params import load_params
+
+    return load_params(Path(__file__).with_name("data") / Path(PROPOSED_PATH).name)
 
 
 def write_calibration(report: CalibrationReport, path: str | Path) -> Path:

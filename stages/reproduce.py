@@ -190,7 +190,7 @@ def identification_logs(p: Any, *, ramp_to: float = 10.0, ramp_time: float = 1.5
 
 def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
               progress: bool = True, sweep_duration: float = 25.0, bridge: Any = None,
-              step_gain: float = STEP_GAIN) -> ReproductionReport:
+              step_gain: float = STEP_GAIN, stiff_kd: float = KD_STIFF) -> ReproductionReport:
     """Reproduce Figs. 2-5 of the paper; write figures and ``report.md`` into ``outdir``.
 
     Parameters
@@ -209,6 +209,8 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     step_gain : float
         The Fig. 3 gain K [V/m] (default :data:`stages.calibrate.STEP_GAIN`, 0.1 V/um; the
         stiff PD of Figs. 4-5 keeps ``STEP_GAIN``).
+    stiff_kd : float
+        The stiff PD's derivative gain [V*s/m] for Figs. 4-5 (default :data:`KD_STIFF`).
 
     Returns
     -------
@@ -251,6 +253,9 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     if not (isinstance(step_gain, (int, float)) and math.isfinite(step_gain) and step_gain > 0):
         raise ReproductionError(f"reproduce: step_gain must be a positive number [V/m] (the "
                                 f"paper's K = 0.1 read as 0.1 V/um is 1e5), got {step_gain!r}")
+    if not (isinstance(stiff_kd, (int, float)) and math.isfinite(stiff_kd) and stiff_kd >= 0):
+        raise ReproductionError(f"reproduce: stiff_kd must be a number >= 0 [V*s/m] (default "
+                                f"{KD_STIFF:g}), got {stiff_kd!r}")
     p = CALIBRATED if params is None else params
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
@@ -371,7 +376,7 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     # ---- Fig. 4: sine sweep 0.5 -> 2 Hz over 25 s, stiff PD
     ref = _sweep_reference(SINE_AMPLITUDE, T=sweep_duration)
     sw = run_closed_loop(stage, _on_ticks(ref, sweep_duration), sweep_duration,
-                         _pd(p, STEP_GAIN, KD_STIFF), params=p)
+                         _pd(p, STEP_GAIN, stiff_kd), params=p)
     bar.update(n_sweep)
     err = sw.error
     fig, (a1, a2, a3) = plt.subplots(3, 1, sharex=True, figsize=(7, 6))
@@ -415,7 +420,7 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     err5: dict[str, float] = {}
     for label, s in (("stiff", 1.0), ("soft", SOFT_SCALE)):
         run = run_closed_loop(stage, _on_ticks(ref1, 3.0), 3.0,
-                              _pd(p, STEP_GAIN * s, KD_STIFF * s), params=p)
+                              _pd(p, STEP_GAIN * s, stiff_kd * s), params=p)
         e = run.error
         res5[label] = run
         bar.update(1)
@@ -442,7 +447,7 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     scales = np.geomspace(0.01, 3.0, n_scales)
     dom = []
     for s in scales:
-        _, disc = closed_loop_roots(stage, p, STEP_GAIN * s, KD_STIFF * s)
+        _, disc = closed_loop_roots(stage, p, STEP_GAIN * s, stiff_kd * s)
         dom.append(_dominant(disc))
         bar.update(1)
     dom_a = np.array(dom)
@@ -464,7 +469,7 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
                                 mark(roots_trend(dom_a[k1], dom_a[k05], soft_complex))))
     bar.close()
     rep = ReproductionReport(tuple(rows), figs, out)
-    (out / "report.md").write_text(_report_text(rep, p))
+    (out / "report.md").write_text(_report_text(rep, p, step_gain, stiff_kd, bridge.value))
     return rep
 
 
@@ -481,15 +486,18 @@ def _save(fig: Any, path: Path) -> Path:
     return path
 
 
-def _report_text(rep: ReproductionReport, p: Any) -> str:
+def _report_text(rep: ReproductionReport, p: Any, step_gain: float = STEP_GAIN,
+                 stiff_kd: float = KD_STIFF, bridge: str = "averaged") -> str:
     return "\n".join([
         "# Reproduction of the paper with the twin", "",
         f"Parameter set: `{p.name}` (R = {p.R:.4g} Ohm, Kb = {p.Kb:.4g} V*s/rad, "
         f"Ka = {p.Ka:.4g} N*m/A, "
         f"b = {p.b_pos:.4g} / {p.b_neg:.4g} N*s/m).", "",
-        "Choices: K = 0.1 read as 0.1 V/um = 1e5 V/m (a 1 mm step then saturates at 24 V "
-        "as described); Fig. 3 P only; stiff PD "
-        f"Kp = 1e5 V/m, Kd = {KD_STIFF:g} V*s/m, soft = {SOFT_SCALE:g} x stiff; sine amplitude "
+        ("Choices: K = 0.1 read as 0.1 V/um = 1e5 V/m (a 1 mm step then saturates at 24 V "
+         "as described)" if step_gain == STEP_GAIN else
+         f"Choices: Fig. 3 gain K = {step_gain:.6g} V/m (fitted with the set)")
+        + f"; H-bridge {bridge}; Fig. 3 P only; stiff PD "
+        f"Kp = 1e5 V/m, Kd = {stiff_kd:g} V*s/m, soft = {SOFT_SCALE:g} x stiff; sine amplitude "
         f"{SINE_AMPLITUDE * 1e3:g} mm; settling band 2 %; control 1 kHz with one sample of "
         "delay and encoder counts (500 PPR x4).", "",
         rep.markdown(), "",

@@ -37,6 +37,11 @@ def test_version_and_help(tmp_path: Path) -> None:
     assert r.returncode == 0 and r.stdout.startswith("stage-twin ")
     r = _run(["reproduce", "--help"], tmp_path)
     assert r.returncode == 0 and "(default: 25)" in r.stdout and ":func:" not in r.stdout
+    # one default per option, and none that says nothing
+    assert "(default: None)" not in r.stdout
+    assert "(default: the packaged calibrated set)" in r.stdout
+    params_help = r.stdout.split("--params PARAMS", 1)[1].split("--sweep-duration", 1)[0]
+    assert params_help.count("(default:") == 1, params_help
 
 
 @pytest.mark.parametrize("value", ["0", "nan", "inf", "1e7", "-1"])

@@ -103,3 +103,21 @@ def test_default_is_the_averaged_bridge_and_bad_modes_are_refused() -> None:
     assert st.system.input_names == ("V", "P")
     with pytest.raises(StageModelError, match="bridge must be a BridgeMode"):
         build_stage(P, bridge="one_quadrant")  # type: ignore[arg-type]
+
+
+def test_proposed_set_meets_every_target_on_the_twin() -> None:
+    """The proposal (stages/data/calibrated_proposed.json, one-quadrant bridge, its Fig. 3 gain)
+    against the targets as the calibration states them (read, not restated): every point
+    target within 10 % of the paper, every band (open-loop settling, low-voltage speed, the
+    physical bound) met."""
+    from stages.calibrate import (PAPER_TARGETS, PHYSICAL_BOUND, PROPOSED_STEP_GAIN,
+                                  load_proposed, twin_features)
+
+    p = load_proposed()
+    f = twin_features(build_stage(p, bridge=BridgeMode.ONE_QUADRANT), p, kp=PROPOSED_STEP_GAIN)
+    missed = [(t.name, f[t.name]) for t in tuple(PAPER_TARGETS) + PHYSICAL_BOUND.targets()
+              if not t.met(f[t.name])]
+    assert not missed
+    # and the averaged bridge with the same set does not: the mechanism carries the result
+    g = twin_features(build_stage(p), p, kp=PROPOSED_STEP_GAIN)
+    assert not all(t.met(g[t.name]) for t in PAPER_TARGETS)
