@@ -33,8 +33,15 @@ Mechanisms (``--only NAME`` runs one):
                   the same sign the current is zero (no regenerative braking: the carriage
                   coasts against friction until the command reverses).
 
-Run: ``nice -n 10 .venv/bin/python benchmarks/calibration_mechanisms.py [--only NAME]
-[--maxiter N] [--json]``.
+and combinations of the last with the others, with the gain K fitted (``*_K*``), with the bands
+hard (``*_hard``: 1 % outside a band counts as 10 %), with "barely move" read as "stays in the
+static band" (``*_band``), with a visible viscous rise (``*_visc``) and without the physical bound
+(``*_nobound``). The table and the proposal they led to: ``docs/stage.md``, "What it takes to
+meet every Sec. 3-4 number". ``--verify JSON`` runs every target on the twin itself.
+
+Run: ``nice -n 10 .venv/bin/python benchmarks/calibration_mechanisms.py --maxiter 60 --popsize 15
+[--only NAME] [--json]`` (1-2 min per mechanism at load 6; the table used ``--maxiter 60`` or
+``80``); ``--verify stages/data/calibrated_proposed.json --step-gain 64986.52056974814``.
 """
 
 from __future__ import annotations
