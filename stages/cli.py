@@ -258,8 +258,11 @@ def _calibrate(args: argparse.Namespace) -> int:
         raise UsageError(f"--free: cannot fit {', '.join(bad) or 'nothing'}; choose from "
                          f"{', '.join(BOUNDS)}")
     nfev = positive_int(args.max_nfev, what="--max-nfev")
+    gain = positive_float(args.step_gain, what="--step-gain [V/m]")
     start = _params(check_in_file(args.params, "--params") if args.params else None)
-    rep = calibrate(start, free=free, max_nfev=nfev, progress=not args.quiet)
+    from .model import BridgeMode
+    rep = calibrate(start, free=free, max_nfev=nfev, progress=not args.quiet,
+                    bridge=BridgeMode(args.bridge), step_gain=gain)
     print(rep.table())
     if not rep.met and not args.allow_miss:
         print(f"stage-twin calibrate: targets missed ({', '.join(rep.missed)}); nothing "
@@ -277,9 +280,15 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     out = check_out_dir(args.out)
     sweep = positive_float(args.sweep_duration, upper=MAX_SWEEP, what="--sweep-duration [s]")
+    gain = positive_float(args.step_gain, what="--step-gain [V/m]")
+    from .reproduce import KD_STIFF
+    kd = (KD_STIFF if args.stiff_kd is None
+          else positive_float(args.stiff_kd, what="--stiff-kd [V*s/m]"))
     p = _params(check_in_file(args.params, "--params") if args.params else None)
+    from .model import BridgeMode
     with atomic_dir(out) as tmp:
-        rep = reproduce(tmp, p, sweep_duration=sweep, progress=not args.quiet)
+        rep = reproduce(tmp, p, sweep_duration=sweep, progress=not args.quiet,
+                        bridge=BridgeMode(args.bridge), step_gain=gain, stiff_kd=kd)
         from .reproduce_supervisor import reproduce_supervisor
         sup = reproduce_supervisor(tmp, p)
     print(rep.markdown())
@@ -335,6 +344,10 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--max-nfev", default="40", help="budget of optimiser steps")
     c.add_argument("--allow-miss", action="store_true",
                    help="write the set even if a target is missed")
+    c.add_argument("--bridge", default="averaged", choices=("averaged", "one_quadrant"),
+                   help="H-bridge structure of the twin (one_quadrant: the VNH5019's PWM-pin "
+                        "drive, see docs/stage.md)")
+    c.add_argument("--step-gain", default="1e5", help="Fig. 3 gain K [V/m]")
     c.add_argument("--quiet", action="store_true", help="no progress bars")
     c.set_defaults(handler=_calibrate)
     r = sub.add_parser("reproduce", formatter_class=HelpFormatter,
@@ -346,6 +359,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="parameter JSON (default: the packaged calibrated set)")
     r.add_argument("--sweep-duration", default="25",
                    help=f"length of the Fig. 4 sweep [s] (paper: 25; at most {MAX_SWEEP:g})")
+    r.add_argument("--bridge", default="averaged", choices=("averaged", "one_quadrant"),
+                   help="H-bridge structure of the twin (one_quadrant: the VNH5019's PWM-pin "
+                        "drive, see docs/stage.md)")
+    r.add_argument("--step-gain", default="1e5", help="Fig. 3 gain K [V/m]")
+    r.add_argument("--stiff-kd", default=None,
+                   help="stiff PD derivative gain [V*s/m] (default: the stiff PD's, 3800)")
     r.add_argument("--quiet", action="store_true", help="no progress bars")
     r.set_defaults(handler=_reproduce)
     for sp in (a, c, r):   # --debug also after the subcommand

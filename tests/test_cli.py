@@ -40,7 +40,7 @@ def test_version_and_help(tmp_path: Path) -> None:
     # one default per option, and none that says nothing
     assert "(default: None)" not in r.stdout
     assert "(default: the packaged calibrated set)" in r.stdout
-    params_help = r.stdout.split("--params PARAMS", 1)[1].split("--sweep-duration", 1)[0]
+    params_help = r.stdout.split("\n  --params PARAMS", 1)[1].split("\n  --sweep", 1)[0]
     assert params_help.count("(default:") == 1, params_help
 
 
@@ -51,6 +51,16 @@ def test_bad_sweep_duration_is_refused_before_any_work(tmp_path: Path, capsys, v
     line = _one_line(capsys.readouterr().err)
     assert "--sweep-duration" in line and "at most 600" in line
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("args", [["--step-gain", "0"], ["--step-gain", "nan"],
+                                  ["--stiff-kd", "-1"], ["--bridge", "full"]])
+def test_bad_bridge_and_gains_are_refused_before_any_work(tmp_path: Path, capsys, args) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--out", str(out), *args]) == EXIT_USAGE
+    assert not out.exists()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and args[0] in err[0]
 
 
 def test_bad_outputs_and_budgets(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
