@@ -36,6 +36,11 @@ maps the bound over the whole structure (any R and Kb inside the physical bound,
 friction, which is the most overshoot any friction law allows, 1-3 samples of delay, ``L / R``
 up to 1 ms, other readings of K): leaving saturation by 0.088 s allows at most 10.6 %
 overshoot; only an electrical lag near 10 ms, which no 15 W motor has, would reach 15 %.
+The conflict is the averaged bridge's: the paper's VNH5019, driven on its PWM pin, cannot
+regenerate, so the carriage coasts into the target (``build_stage(..., bridge=
+BridgeMode.ONE_QUADRANT)``); with it and the Fig. 3 gain fitted, the proposed set
+:func:`load_proposed` meets every target (``benchmarks/calibration_mechanisms.py``,
+``docs/stage.md``, "What it takes to meet every Sec. 3-4 number").
 
 Only a few combinations of the parameters are seen by these numbers (the thrust per volt
 ``Ka Kg xi / (R p)`` against the carriage's inertia and friction, the back-EMF ``Kb Kg / p``):

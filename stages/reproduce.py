@@ -354,7 +354,8 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     a2.legend(h1 + h2, l1 + l2, fontsize=7, loc="lower right")
     a2.set_ylabel("position [mm]")
     a2.set_xlabel("time [s]")
-    a1.set_title("Fig. 3: 1 mm step, K = 0.1 V/um, saturating at 24 V")
+    a1.set_title(f"Fig. 3: 1 mm step, K = {step_gain * 1e-6:.3g} V/um, saturating at "
+                 f"{p.V_supply:g} V")
     for a in (a1, a2):
         a.grid(True, alpha=0.3)
     figs["fig3"] = _save(fig, out / "fig3_step.png")
