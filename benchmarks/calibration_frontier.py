@@ -23,6 +23,10 @@ printed digits, and then prints:
 4. how the metric definitions move the numbers (2 % / 5 % band, overshoot relative to the
    final value as MATLAB's ``stepinfo`` defines it, delay 0 / 1).
 
+The structure is the averaged bridge's: ``benchmarks/calibration_mechanisms.py`` adds the
+VNH5019's one-quadrant PWM-pin drive (``stages.model.BridgeMode.ONE_QUADRANT``) and the other
+candidate mechanisms, and finds the set that meets every number (``docs/stage.md``).
+
 Run: ``.venv/bin/python benchmarks/calibration_frontier.py`` (about 2 min on an idle box).
 """
 

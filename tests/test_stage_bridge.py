@@ -121,3 +121,24 @@ def test_proposed_set_meets_every_target_on_the_twin() -> None:
     # and the averaged bridge with the same set does not: the mechanism carries the result
     g = twin_features(build_stage(p), p, kp=PROPOSED_STEP_GAIN)
     assert not all(t.met(g[t.name]) for t in PAPER_TARGETS)
+
+
+def test_calibrate_and_reproduce_refuse_a_bad_bridge(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from stages.calibrate import CalibrationError, calibrate
+    from stages.reproduce import ReproductionError, reproduce
+
+    with pytest.raises(CalibrationError, match="bridge must be a stages.model.BridgeMode"):
+        calibrate(P, free=("R",), bridge="one_quadrant", progress=False)
+    with pytest.raises(CalibrationError, match="step_gain must be a positive number"):
+        calibrate(P, free=("R",), step_gain=0.0, progress=False)
+    with pytest.raises(ReproductionError, match="stiff_kd must be a number >= 0"):
+        reproduce(tmp_path / "r", P, stiff_kd=float("nan"), progress=False)
+    assert not (tmp_path / "r").exists()
+
+
+def test_stick_slip_stage_builds_with_the_one_quadrant_bridge() -> None:
+    from stages.model import FrictionModel
+
+    st = build_stage(P, friction=FrictionModel.STICK_SLIP, bridge=BridgeMode.ONE_QUADRANT)
+    assert st.bridge is BridgeMode.ONE_QUADRANT
+    assert "hbridge.emf" not in st.system.input_names      # closed onto Kb * w
