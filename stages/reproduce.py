@@ -189,7 +189,8 @@ def identification_logs(p: Any, *, ramp_to: float = 10.0, ramp_time: float = 1.5
 
 
 def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
-              progress: bool = True, sweep_duration: float = 25.0) -> ReproductionReport:
+              progress: bool = True, sweep_duration: float = 25.0, bridge: Any = None,
+              step_gain: float = STEP_GAIN, stiff_kd: float = KD_STIFF) -> ReproductionReport:
     """Reproduce Figs. 2-5 of the paper; write figures and ``report.md`` into ``outdir``.
 
     Parameters
@@ -202,6 +203,14 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
         Show a progress bar over the figures.
     sweep_duration : float
         Length of the Fig. 4 sweep [s] (25 s in the paper; shorter for quick checks).
+    bridge : stages.model.BridgeMode, optional
+        The H-bridge structure (default ``AVERAGED``, the shipped twin; ``ONE_QUADRANT`` for
+        the proposed set ``stages/data/calibrated_proposed.json``).
+    step_gain : float
+        The Fig. 3 gain K [V/m] (default :data:`stages.calibrate.STEP_GAIN`, 0.1 V/um; the
+        stiff PD of Figs. 4-5 keeps ``STEP_GAIN``).
+    stiff_kd : float
+        The stiff PD's derivative gain [V*s/m] for Figs. 4-5 (default :data:`KD_STIFF`).
 
     Returns
     -------
@@ -230,17 +239,27 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     from tqdm import tqdm
 
     from .identify import Drive, identify_friction
-    from .model import build_stage
+    from .model import BridgeMode, build_stage
     from .params import CALIBRATED
 
     if not (isinstance(sweep_duration, (int, float)) and math.isfinite(sweep_duration)
             and 0 < sweep_duration <= 600):
         raise ReproductionError(f"reproduce: sweep_duration must be a finite number in (0, 600]"
                                 f" [s] (the paper's sweep is 25 s), got {sweep_duration!r}")
+    bridge = BridgeMode.AVERAGED if bridge is None else bridge
+    if not isinstance(bridge, BridgeMode):
+        raise ReproductionError(f"reproduce: bridge must be a stages.model.BridgeMode, got "
+                                f"{bridge!r}")
+    if not (isinstance(step_gain, (int, float)) and math.isfinite(step_gain) and step_gain > 0):
+        raise ReproductionError(f"reproduce: step_gain must be a positive number [V/m] (the "
+                                f"paper's K = 0.1 read as 0.1 V/um is 1e5), got {step_gain!r}")
+    if not (isinstance(stiff_kd, (int, float)) and math.isfinite(stiff_kd) and stiff_kd >= 0):
+        raise ReproductionError(f"reproduce: stiff_kd must be a number >= 0 [V*s/m] (default "
+                                f"{KD_STIFF:g}), got {stiff_kd!r}")
     p = CALIBRATED if params is None else params
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
-    stage = build_stage(p)
+    stage = build_stage(p, bridge=bridge)
     rows: list[ReproductionRow] = []
     figs: dict[str, Path] = {}
     n_scales = 40
@@ -316,8 +335,8 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
         f"{fid.carriage_forces(p.screw_ratio, p.xi)['b_neg']:.3g} N*s/m vs set "
         f"{p.b_pos:.3g} / {p.b_neg:.3g}"))
 
-    # ---- Fig. 3: closed-loop 1 mm step, K = 1e5 V/m, P only
-    stp = step_response(stage, p, step=1e-3, kp=STEP_GAIN, duration=0.6)
+    # ---- Fig. 3: closed-loop 1 mm step, K = 1e5 V/m (or step_gain), P only
+    stp = step_response(stage, p, step=1e-3, kp=step_gain, duration=0.6)
     bar.update(1)
     m = step_metrics(stp.t, stp.x, stp.v, stp.u, 1e-3, v_supply=p.V_supply)
     fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(6.4, 5))
@@ -335,7 +354,8 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     a2.legend(h1 + h2, l1 + l2, fontsize=7, loc="lower right")
     a2.set_ylabel("position [mm]")
     a2.set_xlabel("time [s]")
-    a1.set_title("Fig. 3: 1 mm step, K = 0.1 V/um, saturating at 24 V")
+    a1.set_title(f"Fig. 3: 1 mm step, K = {step_gain * 1e-6:.3g} V/um, saturating at "
+                 f"{p.V_supply:g} V")
     for a in (a1, a2):
         a.grid(True, alpha=0.3)
     figs["fig3"] = _save(fig, out / "fig3_step.png")
@@ -357,7 +377,7 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     # ---- Fig. 4: sine sweep 0.5 -> 2 Hz over 25 s, stiff PD
     ref = _sweep_reference(SINE_AMPLITUDE, T=sweep_duration)
     sw = run_closed_loop(stage, _on_ticks(ref, sweep_duration), sweep_duration,
-                         _pd(p, STEP_GAIN, KD_STIFF), params=p)
+                         _pd(p, STEP_GAIN, stiff_kd), params=p)
     bar.update(n_sweep)
     err = sw.error
     fig, (a1, a2, a3) = plt.subplots(3, 1, sharex=True, figsize=(7, 6))
@@ -401,7 +421,7 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     err5: dict[str, float] = {}
     for label, s in (("stiff", 1.0), ("soft", SOFT_SCALE)):
         run = run_closed_loop(stage, _on_ticks(ref1, 3.0), 3.0,
-                              _pd(p, STEP_GAIN * s, KD_STIFF * s), params=p)
+                              _pd(p, STEP_GAIN * s, stiff_kd * s), params=p)
         e = run.error
         res5[label] = run
         bar.update(1)
@@ -428,7 +448,7 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
     scales = np.geomspace(0.01, 3.0, n_scales)
     dom = []
     for s in scales:
-        _, disc = closed_loop_roots(stage, p, STEP_GAIN * s, KD_STIFF * s)
+        _, disc = closed_loop_roots(stage, p, STEP_GAIN * s, stiff_kd * s)
         dom.append(_dominant(disc))
         bar.update(1)
     dom_a = np.array(dom)
@@ -450,7 +470,7 @@ def reproduce(outdir: str | Path = "out/reproduce", params: Any = None, *,
                                 mark(roots_trend(dom_a[k1], dom_a[k05], soft_complex))))
     bar.close()
     rep = ReproductionReport(tuple(rows), figs, out)
-    (out / "report.md").write_text(_report_text(rep, p))
+    (out / "report.md").write_text(_report_text(rep, p, step_gain, stiff_kd, bridge.value))
     return rep
 
 
@@ -467,15 +487,18 @@ def _save(fig: Any, path: Path) -> Path:
     return path
 
 
-def _report_text(rep: ReproductionReport, p: Any) -> str:
+def _report_text(rep: ReproductionReport, p: Any, step_gain: float = STEP_GAIN,
+                 stiff_kd: float = KD_STIFF, bridge: str = "averaged") -> str:
     return "\n".join([
         "# Reproduction of the paper with the twin", "",
         f"Parameter set: `{p.name}` (R = {p.R:.4g} Ohm, Kb = {p.Kb:.4g} V*s/rad, "
         f"Ka = {p.Ka:.4g} N*m/A, "
         f"b = {p.b_pos:.4g} / {p.b_neg:.4g} N*s/m).", "",
-        "Choices: K = 0.1 read as 0.1 V/um = 1e5 V/m (a 1 mm step then saturates at 24 V "
-        "as described); Fig. 3 P only; stiff PD "
-        f"Kp = 1e5 V/m, Kd = {KD_STIFF:g} V*s/m, soft = {SOFT_SCALE:g} x stiff; sine amplitude "
+        ("Choices: K = 0.1 read as 0.1 V/um = 1e5 V/m (a 1 mm step then saturates at 24 V "
+         "as described)" if step_gain == STEP_GAIN else
+         f"Choices: Fig. 3 gain K = {step_gain:.6g} V/m (fitted with the set)")
+        + f"; H-bridge {bridge}; Fig. 3 P only; stiff PD "
+        f"Kp = 1e5 V/m, Kd = {stiff_kd:g} V*s/m, soft = {SOFT_SCALE:g} x stiff; sine amplitude "
         f"{SINE_AMPLITUDE * 1e3:g} mm; settling band 2 %; control 1 kHz with one sample of "
         "delay and encoder counts (500 PPR x4).", "",
         rep.markdown(), "",
