@@ -10,11 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from operator import mul
 from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import numpy as np
 
 from .errors import SimulationError
+from .exprk import exp_rk4_weights, linear_part
 from .numeric import BoundModel
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -30,6 +32,10 @@ class Method(Enum):
     RK4 = "rk4"
     IMPLICIT_EULER = "implicit_euler"   # L-stable, first order: stiff models
     TRAPEZOIDAL = "trapezoidal"         # A-stable, second order, energy-preserving for linear LC
+    #: exponential RK4 (ETDRK4) about a constant linear part ``A``: the linear part exact
+    #: (stiff linear poles such as a motor's ``L/R`` do not limit the step), four rhs
+    #: evaluations per step; see :mod:`bondgraph.exprk`
+    EXP_RK4 = "exp_rk4"
 
 
 @dataclass(frozen=True)
@@ -48,6 +54,9 @@ class Stepper:
         Internal steps per call; the input is held constant over the call.
     params : mapping, optional
         Parameter overrides.
+    linear : array_like, shape (n, n), optional
+        ``Method.EXP_RK4`` only: the constant linear part ``A`` of ``f = A x + N`` [1/s]
+        (default: the Jacobian at the initial state ``system.x0`` with zero inputs).
 
     Examples
     --------
@@ -70,6 +79,7 @@ class Stepper:
     params: Mapping[Any, float] | None = None
     newton_tol: float = 1e-10
     newton_maxiter: int = 20
+    linear: Any = field(default=None, repr=False, compare=False)
     model: BoundModel = field(init=False, repr=False)
     _step: Callable[[list[float], list[float]], list[float]] = field(init=False, repr=False)
 
@@ -81,8 +91,12 @@ class Stepper:
         if not isinstance(self.method, Method):
             raise SimulationError(f"Stepper: method must be a Method, got {self.method!r}")
         object.__setattr__(self, "model", BoundModel(self.system, self.params))
+        if self.linear is not None and self.method is not Method.EXP_RK4:
+            raise SimulationError(f"Stepper: linear= is the linear part of Method.EXP_RK4; "
+                                  f"{self.method} does not use it")
         builder = {Method.EULER: self._euler, Method.RK4: self._rk4,
-                   Method.IMPLICIT_EULER: self._implicit, Method.TRAPEZOIDAL: self._implicit}
+                   Method.IMPLICIT_EULER: self._implicit, Method.TRAPEZOIDAL: self._implicit,
+                   Method.EXP_RK4: self._exp_rk4}
         object.__setattr__(self, "_step", builder[self.method]())
 
     def step(self, x: Any, u: Any) -> np.ndarray:
@@ -124,6 +138,32 @@ class Stepper:
             return x
         return step
 
+    def _exp_rk4(self) -> Callable[[list[float], list[float]], list[float]]:
+        f = self.model.rhs_list
+        A = linear_part(self.system, self.linear, self.model.jacobian)
+        w = exp_rk4_weights(A, self.dt / self.substeps)
+        # each stage's rows side by side: x_i + sum(row_i * (k1 + k2 + ...)) in one dot product
+        W21, W31, W32, W41, W42, W43 = (m.tolist() for m in w.w)
+        B1, B2, B3, B4 = (m.tolist() for m in w.b)
+        r2 = W21
+        r3 = [a + b for a, b in zip(W31, W32)]
+        r4 = [a + b + c for a, b, c in zip(W41, W42, W43)]
+        r5 = [a + b + c + d for a, b, c, d in zip(B1, B2, B3, B4)]
+        n = range(self.substeps)
+
+        def step(x: list[float], u: list[float]) -> list[float]:
+            for _ in n:
+                k1 = f(x, u)
+                k2 = f([xi + sum(map(mul, r, k1)) for xi, r in zip(x, r2)], u)
+                k12 = k1 + k2
+                k3 = f([xi + sum(map(mul, r, k12)) for xi, r in zip(x, r3)], u)
+                k123 = k12 + k3
+                k4 = f([xi + sum(map(mul, r, k123)) for xi, r in zip(x, r4)], u)
+                kk = k123 + k4
+                x = [xi + sum(map(mul, r, kk)) for xi, r in zip(x, r5)]
+            return x
+        return step
+
     def _implicit(self) -> Callable[[list[float], list[float]], list[float]]:
         m = self.model
         h = self.dt / self.substeps
@@ -153,3 +193,4 @@ class Stepper:
                 xa = xn
             return xa.tolist()
         return step
+

@@ -17,11 +17,16 @@ At each tick ``t_k = k dt``:
 5. the plant is advanced to ``t_{k+1}`` with the voltage and the load held (zero-order hold) by
    a fixed-step *plant stepper*: anything with ``step_list(x: list, u: list) -> list``.
 
-The default plant stepper (:func:`make_plant_stepper`) is the compiled RK4 ticker of
+The default plant stepper (:func:`make_plant_stepper`) is the compiled ticker of
 :mod:`bondgraph.codegen` (``make_backend(system, Backend.C).ticker(...)``) for the smooth
-friction; without a C compiler it falls back, with a :class:`~bondgraph.codegen.CodegenWarning`,
-to the pure-Python :class:`bondgraph.stepper.Stepper`, which integrates the same RK4 formula
-(the two agree to rounding). The stick-slip friction uses
+friction, integrating with the exponential RK4 (:data:`DEFAULT_METHOD`, ``Method.EXP_RK4``,
+:mod:`bondgraph.exprk`) in :data:`DEFAULT_SUBSTEPS` = 2 steps per tick: the electrical pole
+``L/R`` (0.093 ms on ``CALIBRATED``), which held explicit RK4 to 8 steps per tick, is integrated
+exactly through the Jacobian at steady motion (:func:`plant_linear_part`). Without a C compiler
+it falls back, with a :class:`~bondgraph.codegen.CodegenWarning`, to the pure-Python
+:class:`bondgraph.stepper.Stepper`, which integrates the same formula with the same weights
+(the two agree to rounding). ``method=Method.RK4`` (8 steps per tick by default) gives the
+integrator of earlier versions. The stick-slip friction uses
 :class:`bondgraph.stickslip.StickSlipStepper` (Python). Any other backend is plugged in with
 ``stepper_factory=``.
 
@@ -66,11 +71,24 @@ from .sim_kernels import pd_loop
 from .supervisor.base import Mode, Supervisor, SupervisorEvent
 
 __all__ = ["PlantStepper", "ClosedLoopResult", "StepMetrics", "step_metrics", "run_closed_loop",
-           "make_plant_stepper", "DEFAULT_SUBSTEPS", "FRICTION_RESOLUTION"]
+           "make_plant_stepper", "plant_linear_part", "DEFAULT_METHOD", "DEFAULT_SUBSTEPS",
+           "RK4_SUBSTEPS", "LINEARISATION_SPEED", "FRICTION_RESOLUTION"]
 
-#: RK4 steps per 1 ms tick: the fewest whose error after a 24 V step is at most 1e-6 of each
-#: state's range against ``solve_ivp`` at rtol 1e-12 (``docs/performance.md``, Code generation).
-DEFAULT_SUBSTEPS = 8
+#: Plant integration formula of the runner: the exponential RK4 about the Jacobian at steady
+#: motion (:func:`plant_linear_part`), exact on the electrical pole.
+DEFAULT_METHOD = Method.EXP_RK4
+#: Steps per 1 ms tick of :data:`DEFAULT_METHOD`: over the 25 s sine sweep its carriage position
+#: stays within 0.1 encoder count (47.6 nm) of a Radau reference at rtol 1e-10
+#: (``benchmarks/accuracy_stage.py``, ``docs/performance.md``, issue 9).
+DEFAULT_SUBSTEPS = 2
+#: Steps per tick of ``Method.RK4`` (the default before the exponential step): the fewest
+#: whose error after a 24 V step is at most 1e-6 of each state's range against ``solve_ivp`` at
+#: rtol 1e-12 (``docs/performance.md``, Code generation); explicit RK4 needs at least 4 for
+#: stability (``h <= 2.78 L/R``).
+RK4_SUBSTEPS = 8
+#: Carriage speed of the operating point whose Jacobian is the exponential step's linear part
+#: [m/s] (steady motion: the viscous slope of the friction, not its steep sticking band).
+LINEARISATION_SPEED = 0.01
 #: A drifting friction factor is applied to the plant whenever it has moved by this much [-]
 #: (a 1 -> 1.5 drift is a staircase of 100 steps of 0.5 %).
 FRICTION_RESOLUTION = 5e-3
@@ -97,8 +115,32 @@ def _c_backend(friction: FrictionModel, exponent: float, wall_side: int | None) 
                         build="api")
 
 
+def plant_linear_part(model: StageModel, params: StageParams) -> np.ndarray:
+    """The linear part ``A`` [1/s] of the exponential plant step: the Jacobian of the stage at
+    steady motion at :data:`LINEARISATION_SPEED` (current and load zero, no wall contact).
+
+    It holds the electrical pole ``-R/L``, the back-EMF and torque couplings and the viscous
+    slope of the friction; the friction's steep band around zero speed and the power-direction
+    switches stay in the explicitly integrated remainder.
+
+    Examples
+    --------
+    >>> from stages import CALIBRATED, build_stage
+    >>> A = plant_linear_part(build_stage(CALIBRATED), CALIBRATED)
+    >>> bool(abs(A[0, 0] + CALIBRATED.R / CALIBRATED.L) < 1e-6 * CALIBRATED.R / CALIBRATED.L)
+    True
+    """
+    sysm = model.system
+    x = model.initial_state(0.0)
+    iw = sysm.state_index("motor.rotor.w")
+    x[iw] = LINEARISATION_SPEED * params.Kg / (params.r_s * math.tan(params.lam))
+    return np.asarray(BoundModel(sysm, model.parameter_values(params)).jacobian(
+        x, np.zeros(len(sysm.input_names))), dtype=float)
+
+
 def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: StageParams, *,
-                       backend: Backend = Backend.C) -> PlantStepper:
+                       backend: Backend = Backend.C, method: Method = DEFAULT_METHOD
+                       ) -> PlantStepper:
     """The default fixed-step backend for ``model`` with the parameter set ``params``.
 
     Parameters
@@ -108,15 +150,19 @@ def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: Stag
     dt : float
         Control period [s].
     substeps : int
-        RK4 steps per period.
+        Integration steps per period (:data:`DEFAULT_SUBSTEPS` for the exponential RK4,
+        :data:`RK4_SUBSTEPS` for RK4).
     params : StageParams
         Parameter values (applied without recompiling).
     backend : Backend
-        ``Backend.C`` (default): the compiled RK4 ticker of :mod:`bondgraph.codegen`; if no C
+        ``Backend.C`` (default): the compiled ticker of :mod:`bondgraph.codegen`; if no C
         compiler is available, a :class:`~bondgraph.codegen.CodegenWarning` is issued and the
         Python :class:`~bondgraph.stepper.Stepper` is used. ``Backend.NUMPY``: the Python
         ``Stepper``. The stick-slip realisation always uses the Python
-        :class:`~bondgraph.stickslip.StickSlipStepper`.
+        :class:`~bondgraph.stickslip.StickSlipStepper` (RK4 between its events).
+    method : Method
+        ``Method.EXP_RK4`` (default, about :func:`plant_linear_part`) or ``Method.RK4`` (or
+        another :class:`~bondgraph.stepper.Method`).
 
     Returns
     -------
@@ -127,29 +173,33 @@ def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: Stag
     --------
     >>> from stages import CALIBRATED, build_stage
     >>> st = build_stage(CALIBRATED)
-    >>> x = make_plant_stepper(st, 1e-3, 8, CALIBRATED).step_list([0.0, 0.0, 0.0], [12.0, 0.0])
+    >>> x = make_plant_stepper(st, 1e-3, 2, CALIBRATED).step_list([0.0, 0.0, 0.0], [12.0, 0.0])
     >>> x[0] > 0                       # the current rises under 12 V
     True
     """
     if not isinstance(backend, Backend):
         raise StageSignalError(f"make_plant_stepper: backend must be a bondgraph.codegen.Backend "
                                f"(Backend.C or Backend.NUMPY), got {backend!r}")
+    if not isinstance(method, Method):
+        raise StageSignalError(f"make_plant_stepper: method must be a bondgraph.Method "
+                               f"(Method.EXP_RK4 or Method.RK4), got {method!r}")
     values: Mapping[Any, float] = model.parameter_values(params)
     if model.friction is FrictionModel.STICK_SLIP:
         assert model.friction_input is not None
         return StickSlipStepper(model.system, model.friction_input, model.velocity_output,
                                 params.friction_law(), dt, substeps, values)
+    linear = plant_linear_part(model, params) if method is Method.EXP_RK4 else None
     if backend is Backend.C:
         if compiler_available():
             wall = model.obstruction.wall if model.obstruction is not None else None
             be = _c_backend(model.friction, model.params.friction_exponent,
                             None if wall is None else wall.side)
-            return be.ticker(dt, substeps=substeps, method=Method.RK4,
-                             p=model.system.parameter_vector(values))
+            return be.ticker(dt, substeps=substeps, method=method,
+                             p=model.system.parameter_vector(values), linear=linear)
         warnings.warn("make_plant_stepper: no C compiler found (install gcc or clang); the "
-                      "stage runs on the pure-Python Stepper (same RK4 result, about 100x "
+                      "stage runs on the pure-Python Stepper (same result, about 100x "
                       "slower)", CodegenWarning, stacklevel=3)
-    return Stepper(model.system, dt, Method.RK4, substeps, values)
+    return Stepper(model.system, dt, method, substeps, values, linear=linear)
 
 
 def _reference(reference: Any, t: np.ndarray) -> np.ndarray:
@@ -267,13 +317,14 @@ def _plan(model: StageModel, p: StageParams, reference: Any, n: int, dt: float,
 
 def run_closed_loop(model: StageModel, reference: Any, duration: float,
                     controller: Controller | Mapping[Mode, Controller], *,
-                    dt: float | None = None, substeps: int = DEFAULT_SUBSTEPS,
+                    dt: float | None = None, substeps: int | None = None,
                     params: StageParams | None = None, x0: float = 0.0,
                     obstruction: Obstruction | None = None, load: Any = None,
                     faults: FaultSet | Fault | Any = None, supervisor: Supervisor | None = None,
                     measure_current: bool = False, backend: Backend = Backend.C,
                     stepper_factory: StepperFactory | None = None,
-                    friction_resolution: float = FRICTION_RESOLUTION) -> ClosedLoopResult:
+                    friction_resolution: float = FRICTION_RESOLUTION,
+                    method: Method = DEFAULT_METHOD) -> ClosedLoopResult:
     """Run the stage under a sampled controller, with faults and a supervisor.
 
     Parameters
@@ -290,10 +341,10 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
         a mapping becomes a bumpless :class:`~stages.control.ModeSwitch`.
     dt : float, optional
         Control period [s]; default ``controller.dt``.
-    substeps : int
-        Plant RK4 steps per tick (default :data:`DEFAULT_SUBSTEPS` = 8). The calibrated set's
-        electrical time constant ``L/R`` is about 0.1 ms, so keep ``dt / substeps`` at or below
-        about 0.2 ms.
+    substeps : int, optional
+        Plant integration steps per tick; default :data:`DEFAULT_SUBSTEPS` (2) for the
+        exponential RK4, :data:`RK4_SUBSTEPS` (8) for ``method=Method.RK4`` (whose stability
+        needs ``dt / substeps`` at or below about 2.78 ``L/R``, 0.26 ms on ``CALIBRATED``).
     params : StageParams, optional
         Parameter set; default the model's. Applied without recompiling.
     x0 : float
@@ -318,6 +369,9 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
         ``(model, dt, substeps, params) -> PlantStepper``; replaces :func:`make_plant_stepper`.
     friction_resolution : float
         A drifting friction factor is applied whenever it moved by this much [-].
+    method : Method
+        Plant integration formula of the default stepper: :data:`DEFAULT_METHOD`
+        (``Method.EXP_RK4``) or ``Method.RK4`` (the formula of earlier versions).
 
     Returns
     -------
@@ -341,6 +395,8 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
     if not (dt > 0 and math.isfinite(duration) and duration > 0):
         raise StageSignalError(f"run_closed_loop: dt = {dt} s and duration = {duration} s must be "
                                "positive")
+    if substeps is None:
+        substeps = RK4_SUBSTEPS if method is Method.RK4 else DEFAULT_SUBSTEPS
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise StageSignalError(f"run_closed_loop: substeps must be a positive integer, got "
                                f"{substeps!r}")
@@ -350,7 +406,8 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
     n = int(round(duration / dt))
     plan = _plan(model, p, reference, n, dt, obs, load, fs, float(friction_resolution))
     plant = _plant_model(model, obs, plan.wall, p)
-    factory: StepperFactory = (functools.partial(make_plant_stepper, backend=backend)
+    factory: StepperFactory = (functools.partial(make_plant_stepper, backend=backend,
+                                                 method=method)
                                if stepper_factory is None else stepper_factory)
     return _loop(plant, p, plan, ctl, switch, supervisor, fs, x0, dt, substeps, factory,
                  bool(measure_current))

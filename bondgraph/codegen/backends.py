@@ -318,11 +318,12 @@ class NumpyBackend(_Base):
         return np.ascontiguousarray(XT.T)
 
     def ticker(self, dt: float, *, substeps: int = 1, method: Method = Method.RK4,
-               p: Any = None) -> Stepper:
-        """A :class:`~bondgraph.stepper.Stepper` (``step(x, u)``, ``step_list``)."""
+               p: Any = None, linear: Any = None) -> Stepper:
+        """A :class:`~bondgraph.stepper.Stepper` (``step(x, u)``, ``step_list``); ``linear``
+        is the linear part of ``Method.EXP_RK4``."""
         pv = self._p(p)
         return Stepper(self.system, dt, method, int(substeps),
-                       dict(zip(self.system.parameter_symbols, pv.tolist())))
+                       dict(zip(self.system.parameter_symbols, pv.tolist())), linear=linear)
 
 
 _ENTRY = {"rhs": "bg_rhs", "outputs": "bg_outputs", "jac": "bg_jac"}
@@ -436,16 +437,17 @@ class CBackend(_Base):
         return Xa
 
     def ticker(self, dt: float, *, substeps: int = 1, method: Method = Method.RK4,
-               p: Any = None, measure: str | None = None) -> CTicker:
+               p: Any = None, measure: str | None = None, linear: Any = None) -> CTicker:
         """A compiled :class:`CTicker` (``tick``, ``advance``, ``step(x, u)``, ``step_list``);
-        ``measure`` names the state or output that ``tick``/``advance`` return."""
+        ``measure`` names the state or output that ``tick``/``advance`` return; ``linear`` is
+        the linear part of ``Method.EXP_RK4`` (default the Jacobian at ``x0``, zero inputs)."""
         if not (dt > 0 and np.isfinite(dt)):
             raise SimulationError(f"dt must be a positive number of seconds, got {dt}")
         if int(substeps) != substeps or substeps < 1:
             raise SimulationError(f"substeps must be a positive integer, got {substeps}")
         if not isinstance(method, Method):
             raise SimulationError(f"method must be a bondgraph.stepper.Method, got {method!r}")
-        return CTicker(self, float(dt), int(substeps), method, self._p(p), measure)
+        return CTicker(self, float(dt), int(substeps), method, self._p(p), measure, linear)
 
     def rhs_evaluator(self, p: Any = None) -> CRhs:
         """A :class:`CRhs`: the rhs on one preallocated buffer with the parameters ``p`` fixed."""

@@ -18,8 +18,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import ModelError, SimulationError
+from ..exprk import exp_rk4_weights, linear_part
 from ..stepper import Method
-from .csteps import METHOD_CODES, status_error
+from .csteps import METHOD_CODES, load_exp_weights, status_error
 
 if TYPE_CHECKING:  # pragma: no cover
     from .backends import CBackend
@@ -48,6 +49,9 @@ class CTicker:
     measure : str, optional
         A state or output name whose value :attr:`tick` and :meth:`advance` return (e.g. the
         encoder position of a closed loop).
+    linear : array_like, shape (n, n), optional
+        ``Method.EXP_RK4`` only: the linear part ``A`` [1/s] (default the Jacobian at
+        ``system.x0`` with zero inputs); its weights are computed once and kept in the buffer.
     """
 
     backend: "CBackend"
@@ -56,6 +60,7 @@ class CTicker:
     method: Method
     p: np.ndarray
     measure: str | None = None
+    linear: Any = field(default=None, repr=False, compare=False)
     tick: Any = field(init=False, repr=False, compare=False)
     _ctx: Any = field(init=False, repr=False, compare=False)
 
@@ -85,6 +90,14 @@ class CTicker:
         st = lib.bg_qstatus(pb + len(s.parameters))
         if st:
             raise status_error(s, st, " with these parameter values")
+        if self.method is Method.EXP_RK4:
+            A = linear_part(s, self.linear,
+                            lambda x, u: self.backend.jacobian(x, u, self.p))
+            load_exp_weights(pb + len(s.parameters) + nq,
+                             exp_rk4_weights(A, self.dt / self.substeps))
+        elif self.linear is not None:
+            raise SimulationError(f"system {s.name!r}: linear= is the linear part of "
+                                  f"Method.EXP_RK4; {self.method} does not use it")
         object.__setattr__(self, "_ctx", (ctx, ctx + head, n))
         object.__setattr__(self, "tick", functools.partial(lib.bg_tick, ctx))
 
