@@ -115,13 +115,16 @@ def _c_backend(friction: FrictionModel, exponent: float, wall_side: int | None) 
                         build="api")
 
 
-def plant_linear_part(model: StageModel, params: StageParams) -> np.ndarray:
+def plant_linear_part(model: StageModel, params: StageParams,
+                      jacobian: Callable[[np.ndarray, np.ndarray], Any] | None = None
+                      ) -> np.ndarray:
     """The linear part ``A`` [1/s] of the exponential plant step: the Jacobian of the stage at
     steady motion at :data:`LINEARISATION_SPEED` (current and load zero, no wall contact).
 
     It holds the electrical pole ``-R/L``, the back-EMF and torque couplings and the viscous
     slope of the friction; the friction's steep band around zero speed and the power-direction
-    switches stay in the explicitly integrated remainder.
+    switches stay in the explicitly integrated remainder. ``jacobian(x, u)`` evaluates it
+    (default the generated Python of :class:`~bondgraph.numeric.BoundModel`).
 
     Examples
     --------
@@ -134,8 +137,25 @@ def plant_linear_part(model: StageModel, params: StageParams) -> np.ndarray:
     x = model.initial_state(0.0)
     iw = sysm.state_index("motor.rotor.w")
     x[iw] = LINEARISATION_SPEED * params.Kg / (params.r_s * math.tan(params.lam))
-    return np.asarray(BoundModel(sysm, model.parameter_values(params)).jacobian(
-        x, np.zeros(len(sysm.input_names))), dtype=float)
+    if jacobian is None:
+        jacobian = _bound_model(model, params).jacobian
+    return np.asarray(jacobian(x, np.zeros(len(sysm.input_names))), dtype=float)
+
+
+def _bound_model(model: StageModel, params: StageParams) -> BoundModel:
+    """The generated Python of ``model`` with ``params`` bound (its construction checks the
+    parameters, about 2 ms: done once per model, obstruction and parameter set, not once per
+    run; the obstruction is part of the key since ``StageModel`` does not compare it)."""
+    try:
+        return _bound_cached(model, model.obstruction, params)
+    except TypeError:                  # an unhashable obstruction (a load given as an array)
+        return BoundModel(model.system, model.parameter_values(params))
+
+
+@functools.lru_cache(maxsize=16)
+def _bound_cached(model: StageModel, obstruction: Obstruction | None,
+                  params: StageParams) -> BoundModel:
+    return BoundModel(model.system, model.parameter_values(params))
 
 
 def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: StageParams, *,
@@ -188,17 +208,20 @@ def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: Stag
         assert model.friction_input is not None
         return StickSlipStepper(model.system, model.friction_input, model.velocity_output,
                                 params.friction_law(), dt, substeps, values)
-    linear = plant_linear_part(model, params) if method is Method.EXP_RK4 else None
+    exp = method is Method.EXP_RK4
     if backend is Backend.C:
         if compiler_available():
             wall = model.obstruction.wall if model.obstruction is not None else None
             be = _c_backend(model.friction, model.params.friction_exponent,
                             None if wall is None else wall.side)
-            return be.ticker(dt, substeps=substeps, method=method,
-                             p=model.system.parameter_vector(values), linear=linear)
+            pv = model.system.parameter_vector(values)
+            linear = plant_linear_part(model, params, lambda x, u: be.jacobian(x, u, pv)) \
+                if exp else None
+            return be.ticker(dt, substeps=substeps, method=method, p=pv, linear=linear)
         warnings.warn("make_plant_stepper: no C compiler found (install gcc or clang); the "
                       "stage runs on the pure-Python Stepper (same result, about 100x "
                       "slower)", CodegenWarning, stacklevel=3)
+    linear = plant_linear_part(model, params) if exp else None
     return Stepper(model.system, dt, method, substeps, values, linear=linear)
 
 
@@ -562,8 +585,7 @@ def _result(plan: _Plan, segments: list[tuple[int, StageModel, StageParams]], X:
     bounds = [k for k, _, _ in segments] + [n + 1]
     for (k0, mk, pk), k1 in zip(segments, bounds[1:]):
         if k1 > k0:
-            Y[:, k0:k1] = BoundModel(sysm, mk.parameter_values(pk)).outputs_batch(
-                Xa[:, k0:k1], U[:, k0:k1])
+            Y[:, k0:k1] = _bound_model(mk, pk).outputs_batch(Xa[:, k0:k1], U[:, k0:k1])
     side = plan.wall.side if plan.wall is not None else 1
     force = side * Y[io.index("wall.force")] if "wall.force" in io else np.zeros(n + 1)
     pin = (np.array([fs.driver_fault(tk) for tk in plan.t.tolist()], dtype=bool) if fs

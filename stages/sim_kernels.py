@@ -54,25 +54,47 @@ def pd_loop(kp: float, kd: float, dt: float, v_max: float, delayed: bool, x: lis
     nx = len(x)
     floor = math.floor
     states = [x]
+    append = states.append
     cnt = [0] * (n + 1)
     volt = [0.0] * (n + 1)
     # the controller's saturation within the bridge's: the bridge never clips again
     clip = v_max > v_supply
     appl = [0.0] * (n + 1) if clip else volt
-    prev: float | None = None
-    pending = 0.0
-    vs = v_supply
+    vs, lo = v_supply, -v_max
     k = 0
     try:
-        for k in range(n + 1):
+        # tick 0 (no previous error: no derivative term), then ticks 1 .. n - 1 with the
+        # plant step, then tick n (recorded, not stepped); per tick the same arithmetic in the
+        # same order as PDController.step and the general loop
+        c = floor(x[ix] * cpm + eps)
+        e = ref[0] - c / cpm
+        u = kp * e + kd * 0.0
+        u = v_max if u > v_max else (lo if u < lo else u)
+        prev = e
+        pending = 0.0
+        if delayed:
+            v, pending = pending, u
+        else:
+            v = u
+        cnt[0] = c
+        volt[0] = v
+        if clip:
+            v = vs if v > vs else (-vs if v < -vs else v)
+            appl[0] = v
+        if n:
+            tick(v, load[0])
+            x = unpack(xb, nx)
+            append(x)
+        for k in range(1, n):
             # floor() of a NaN / inf position raises: caught below (no per-tick finite test)
             c = floor(x[ix] * cpm + eps)
             e = ref[k] - c / cpm
-            u = kp * e + kd * (0.0 if prev is None else (e - prev) / dt)
-            u = v_max if u > v_max else (-v_max if u < -v_max else u)
+            u = kp * e + kd * ((e - prev) / dt)
+            u = v_max if u > v_max else (lo if u < lo else u)
             prev = e
             if delayed:
-                v, pending = pending, u
+                v = pending
+                pending = u
             else:
                 v = u
             cnt[k] = c
@@ -80,13 +102,22 @@ def pd_loop(kp: float, kd: float, dt: float, v_max: float, delayed: bool, x: lis
             if clip:
                 v = vs if v > vs else (-vs if v < -vs else v)
                 appl[k] = v
-            if k == n:
-                break
             tick(v, load[k])
             x = unpack(xb, nx)
-            states.append(x)
+            append(x)
+        if n:
+            k = n
+            c = floor(x[ix] * cpm + eps)
+            e = ref[n] - c / cpm
+            u = kp * e + kd * ((e - prev) / dt)
+            u = v_max if u > v_max else (lo if u < lo else u)
+            v = pending if delayed else u
+            cnt[n] = c
+            volt[n] = v
+            if clip:
+                appl[n] = vs if v > vs else (-vs if v < -vs else v)
     except (ValueError, OverflowError):
         raise StageSimulationError(f"run_closed_loop: the state became non-finite at t = "
                                    f"{tl[k]:.6g} s; raise substeps (dt/substeps must "
-                                   "resolve L/R)") from None
+                                   "resolve the plant's dynamics)") from None
     return states, cnt, volt, appl

@@ -52,8 +52,9 @@ def test_fast_pd_path_equals_the_general_loop(ctl: PDController) -> None:
 @pytest.mark.parametrize("wrap", [False, True])
 def test_a_diverging_plant_is_a_named_error_on_both_paths(wrap: bool) -> None:
     from stages.errors import StageSimulationError
+    from bondgraph.stepper import Method
     # one RK4 step per 1 ms tick against L/R = 0.093 ms: the current diverges
     ctl = PDController.stiff()
     with pytest.raises(StageSimulationError, match="non-finite at t = .* raise substeps"):
         run_closed_loop(build_stage(CALIBRATED), 1e-3, 0.5, _Wrapped(ctl) if wrap else ctl,
-                        substeps=1)
+                        substeps=1, method=Method.RK4)

@@ -43,13 +43,15 @@ from typing import TYPE_CHECKING, Any, Mapping
 import numpy as np
 
 from ..errors import ModelError, SimulationError
+from ..exprk import exp_rk4_weights, linear_part
+from ..numeric import BoundModel
 from ..stepper import Method
 from .backends import _nz, _rows, _vec
 from .csteps import STATUS as _STATUS
 from .cmodule import _c_source
 from .cffi_build import DEFAULT_FLAGS, CompiledModule, compile_module
 from .cemit import CodegenError
-from .csteps import METHOD_CODES
+from .csteps import METHOD_CODES, load_exp_weights, work_size
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..odesystem import ODESystem
@@ -205,12 +207,15 @@ static int cl_run(int method, double *x, const double *p, const double *ubase,
 static int cl_many(int method, long R, const double *X0, long sx, const double *P, long sp,
                    const double *KP, const double *KD, long sg, const double *ubase,
                    const double *ref, long nt, double dt, long nsub, double umin, double umax,
-                   double cpu, int delay, double *XF, double *POS, double *STATS)
+                   double cpu, int delay, double *XF, double *POS, double *STATS,
+                   const double *W, long sw)
 {{
     double *work = (double *)malloc(sizeof(double) * (bg_WORK + 1));
     if (work == NULL) return 4;
     int st = 0;
     for (long r = 0; r < R && st == 0; ++r) {{
+        /* the exponential step's weights of this run (sw = 0: shared) */
+        if (W && (r == 0 || sw)) for (long i = 0; i < bg_WORK; ++i) work[i] = W[r * sw + i];
         double *x = XF + r * {n};
         for (int i = 0; i < {n}; ++i) x[i] = X0[r * sx + i];
         st = cl_run(method, x, P + r * sp, ubase, ref, nt, dt, nsub, KP[r * sg], KD[r * sg],
@@ -233,7 +238,8 @@ _CDEF = """
     int cl_many(int method, long R, const double *X0, long sx, const double *P, long sp,
                 const double *KP, const double *KD, long sg, const double *ubase,
                 const double *ref, long nt, double dt, long nsub, double umin, double umax,
-                double cpu, int delay, double *XF, double *POS, double *STATS);
+                double cpu, int delay, double *XF, double *POS, double *STATS,
+                const double *W, long sw);
 """
 
 
@@ -247,6 +253,18 @@ class ClosedLoop:
     substeps: int
     method: Method
     module: CompiledModule = field(repr=False)
+    linear: Any = field(default=None, repr=False, compare=False)
+
+    def _work(self, pv: np.ndarray, dt: float) -> np.ndarray:
+        """A step work buffer; for ``Method.EXP_RK4`` with the weights of the linear part
+        (:attr:`linear`, or the Jacobian at ``x0`` with zero inputs and the parameters ``pv``)."""
+        s = self.system
+        work = np.zeros(work_size(s.n_states) + 1)
+        if self.method is Method.EXP_RK4:
+            model = BoundModel(s, dict(zip(s.parameter_symbols, pv.tolist())))
+            A = linear_part(s, self.linear, model.jacobian)
+            load_exp_weights(work, exp_rk4_weights(A, float(dt) / self.substeps))
+        return work
 
     def _common(self, reference: Any, dt: float, inputs: Mapping[str, float] | None
                 ) -> tuple[np.ndarray, np.ndarray]:
@@ -291,7 +309,7 @@ class ClosedLoop:
         meas = np.empty(max(nt, 1))
         cmd = np.empty(max(nt, 1))
         stats = np.empty(2)
-        work = np.empty(s.n_states * s.n_states + 3 * s.n_states + 1)
+        work = self._work(pv, dt)
         lo, hi = controller.limits
         st = self.module.lib.cl_run(
             METHOD_CODES[self.method], self._ptr(x), self._ptr(pv), self._ptr(ub),
@@ -338,12 +356,17 @@ class ClosedLoop:
         STATS = np.empty((R, 2))
         lo, hi = controller.limits
         ffi = self.module.ffi
+        W, sw = None, 0
+        if self.method is Method.EXP_RK4:
+            rows = [self._work(P[r], dt) for r in range(P.shape[0] if self.linear is None else 1)]
+            W, sw = np.ascontiguousarray(rows), (rows[0].size if len(rows) > 1 else 0)
         st = self.module.lib.cl_many(
             METHOD_CODES[self.method], R, self._ptr(X0), X0.shape[1] if X0.shape[0] > 1 else 0,
             self._ptr(P), P.shape[1] if P.shape[0] > 1 else 0, self._ptr(KP), self._ptr(KD), 1,
             self._ptr(ub), self._ptr(ref), nt, float(dt), self.substeps, float(lo), float(hi),
             float(controller.counts_per_unit), int(controller.delay), self._ptr(XF),
-            self._ptr(POS) if POS is not None else ffi.NULL, self._ptr(STATS))
+            self._ptr(POS) if POS is not None else ffi.NULL, self._ptr(STATS),
+            self._ptr(W) if W is not None else ffi.NULL, sw)
         if st:
             raise SimulationError(f"closed loop of {s.name!r}: {_STATUS.get(st, 'failed')}")
         return ManyRunsResult(STATS[:, 0].copy(), STATS[:, 1].copy(), XF[:, :s.n_states], POS)
@@ -352,7 +375,8 @@ class ClosedLoop:
 def compile_closed_loop(system: "ODESystem", *, actuator: str, position: str,
                         substeps: int = 10, method: Method = Method.RK4,
                         flags: tuple[str, ...] = DEFAULT_FLAGS,
-                        cache: str | os.PathLike[str] | None = None) -> ClosedLoop:
+                        cache: str | os.PathLike[str] | None = None,
+                        linear: Any = None) -> ClosedLoop:
     """Generate and compile the sampled PD loop around ``system``.
 
     Parameters
@@ -367,9 +391,13 @@ def compile_closed_loop(system: "ODESystem", *, actuator: str, position: str,
     substeps : int
         Integration substeps per controller tick.
     method : Method
-        Integration formula of the plant (RK4 by default).
+        Integration formula of the plant (RK4 by default; ``Method.EXP_RK4``: the exponential
+        RK4 of :mod:`bondgraph.exprk`).
     flags, cache
         Compiler flags and cache directory, as in :func:`make_backend`.
+    linear : array_like, shape (n, n), optional
+        ``Method.EXP_RK4`` only: its linear part [1/s]; default the Jacobian at ``x0`` with
+        zero inputs and each run's parameters.
 
     Raises
     ------
@@ -392,7 +420,13 @@ def compile_closed_loop(system: "ODESystem", *, actuator: str, position: str,
         raise SimulationError(f"substeps must be a positive integer, got {substeps}")
     if not isinstance(method, Method):
         raise CodegenError(f"method must be a bondgraph.stepper.Method, got {method!r}")
+    if linear is not None:
+        if method is not Method.EXP_RK4:
+            raise SimulationError(f"linear= is the linear part of Method.EXP_RK4; {method} "
+                                  "does not use it")
+        linear = linear_part(system, linear, lambda x, u: None)
     src, _ = _c_source(system, extras=False)
     src += _loop_c(system.n_states, len(system.outputs), kind, idx, act, len(system.inputs))
     mod = compile_module(src, _CDEF, tag="bgloop", flags=flags, cache=cache)
-    return ClosedLoop(system, system.inputs[act].name, position, int(substeps), method, mod)
+    return ClosedLoop(system, system.inputs[act].name, position, int(substeps), method, mod,
+                      linear)
