@@ -72,7 +72,8 @@ from .supervisor.base import Mode, Supervisor, SupervisorEvent
 
 __all__ = ["PlantStepper", "ClosedLoopResult", "StepMetrics", "step_metrics", "run_closed_loop",
            "make_plant_stepper", "plant_linear_part", "DEFAULT_METHOD", "DEFAULT_SUBSTEPS",
-           "RK4_SUBSTEPS", "LINEARISATION_SPEED", "FRICTION_RESOLUTION"]
+           "RK4_SUBSTEPS", "LINEARISATION_SPEED", "EXPLICIT_RATE_STEP", "FRICTION_RESOLUTION",
+           "plant_substeps"]
 
 #: Plant integration formula of the runner: the exponential RK4 about the Jacobian at steady
 #: motion (:func:`plant_linear_part`), exact on the electrical pole.
@@ -86,6 +87,10 @@ DEFAULT_SUBSTEPS = 2
 #: rtol 1e-12 (``docs/performance.md``, Code generation); explicit RK4 needs at least 4 for
 #: stability (``h <= 2.78 L/R``).
 RK4_SUBSTEPS = 8
+#: Largest ``h * rate`` of the explicitly integrated remainder of the exponential step [-]:
+#: :func:`plant_substeps` takes enough steps per tick that the fastest rate the linear part
+#: leaves out (the friction's sticking band, ``Fs / v_reg`` over the reflected mass) is resolved.
+EXPLICIT_RATE_STEP = 0.2
 #: Carriage speed of the operating point whose Jacobian is the exponential step's linear part
 #: [m/s] (steady motion: the viscous slope of the friction, not its steep sticking band).
 LINEARISATION_SPEED = 0.01
@@ -152,6 +157,38 @@ def _bound_model(model: StageModel, params: StageParams) -> BoundModel:
         return BoundModel(model.system, model.parameter_values(params))
 
 
+def plant_substeps(model: StageModel, params: StageParams, dt: float,
+                   method: Method = DEFAULT_METHOD) -> int:
+    """Steps per tick :func:`run_closed_loop` takes when ``substeps`` is not given.
+
+    ``Method.RK4`` (and the other methods): :data:`RK4_SUBSTEPS`. The stick-slip realisation:
+    :data:`DEFAULT_SUBSTEPS` (:func:`make_plant_stepper` turns them into RK4's 8). The
+    exponential RK4: at least :data:`DEFAULT_SUBSTEPS`, and enough that ``h`` times the largest rate the linear
+    part leaves to the explicit remainder (the spectral radius of the Jacobian at rest minus
+    :func:`plant_linear_part`: the friction's sticking band, about 370 1/s on ``CALIBRATED``)
+    is at most :data:`EXPLICIT_RATE_STEP`; a narrower band (smaller ``v_reg``) or a higher
+    breakaway force takes more steps.
+
+    Examples
+    --------
+    >>> from stages import CALIBRATED, build_stage
+    >>> st = build_stage(CALIBRATED)
+    >>> plant_substeps(st, CALIBRATED, 1e-3), plant_substeps(st, CALIBRATED, 1e-3, Method.RK4)
+    (2, 8)
+    >>> narrow = CALIBRATED.with_values({"v_reg": CALIBRATED.v_reg / 4})
+    >>> plant_substeps(build_stage(narrow), narrow, 1e-3)
+    8
+    """
+    if method is not Method.EXP_RK4:
+        return RK4_SUBSTEPS              # the default of every method before the exponential
+    if model.friction is FrictionModel.STICK_SLIP:
+        return DEFAULT_SUBSTEPS          # make_plant_stepper runs RK4 with 4x as many
+    J0 = np.asarray(_bound_model(model, params).jacobian(
+        model.initial_state(0.0), np.zeros(len(model.system.input_names))), dtype=float)
+    rate = float(np.max(np.abs(np.linalg.eigvals(J0 - plant_linear_part(model, params)))))
+    return max(DEFAULT_SUBSTEPS, math.ceil(dt * rate / EXPLICIT_RATE_STEP - 1e-9))
+
+
 @functools.lru_cache(maxsize=16)
 def _bound_cached(model: StageModel, obstruction: Obstruction | None,
                   params: StageParams) -> BoundModel:
@@ -206,8 +243,11 @@ def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: Stag
     values: Mapping[Any, float] = model.parameter_values(params)
     if model.friction is FrictionModel.STICK_SLIP:
         assert model.friction_input is not None
+        # RK4 between the events: the exponential step's count is scaled to RK4's (2 -> 8)
+        rk4_steps = substeps * (RK4_SUBSTEPS // DEFAULT_SUBSTEPS) if method is \
+            Method.EXP_RK4 else substeps
         return StickSlipStepper(model.system, model.friction_input, model.velocity_output,
-                                params.friction_law(), dt, substeps, values)
+                                params.friction_law(), dt, rk4_steps, values)
     exp = method is Method.EXP_RK4
     if backend is Backend.C:
         if compiler_available():
@@ -365,9 +405,10 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
     dt : float, optional
         Control period [s]; default ``controller.dt``.
     substeps : int, optional
-        Plant integration steps per tick; default :data:`DEFAULT_SUBSTEPS` (2) for the
-        exponential RK4, :data:`RK4_SUBSTEPS` (8) for ``method=Method.RK4`` (whose stability
-        needs ``dt / substeps`` at or below about 2.78 ``L/R``, 0.26 ms on ``CALIBRATED``).
+        Plant integration steps per tick; default :func:`plant_substeps`: 2 for the exponential
+        RK4 on ``CALIBRATED`` (more for a narrower friction band), :data:`RK4_SUBSTEPS` (8) for
+        ``method=Method.RK4`` (whose stability needs ``dt / substeps`` at or below about 2.78
+        ``L/R``, 0.26 ms on ``CALIBRATED``) and for the stick-slip realisation.
     params : StageParams, optional
         Parameter set; default the model's. Applied without recompiling.
     x0 : float
@@ -419,7 +460,8 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
         raise StageSignalError(f"run_closed_loop: dt = {dt} s and duration = {duration} s must be "
                                "positive")
     if substeps is None:
-        substeps = RK4_SUBSTEPS if method is Method.RK4 else DEFAULT_SUBSTEPS
+        substeps = plant_substeps(model, model.params if params is None else params, dt,
+                                  method) if isinstance(method, Method) else DEFAULT_SUBSTEPS
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise StageSignalError(f"run_closed_loop: substeps must be a positive integer, got "
                                f"{substeps!r}")

@@ -8,7 +8,7 @@ noise, and the injectable faults of :mod:`stages.faults` (a wall, a load step, a
 increase or drift, supply sag, one bridge direction failing, a driver fault with its fault pin,
 lost counts, encoder spikes, a stuck counter) plus an e-stop press.
 
-The plant is the compiled RK4 ticker of :func:`stages.sim.make_plant_stepper`, advanced to the
+The plant is the compiled ticker (exponential RK4) of :func:`stages.sim.make_plant_stepper`, advanced to the
 clock's time whenever the encoder is read, the voltage held in between (zero-order hold). With
 ``realtime=False`` the clock is a :class:`~stages.runtime.interfaces.VirtualClock` and a run goes
 as fast as the computer allows.
@@ -17,7 +17,7 @@ A wall is not compiled into the plant: the plant is always the stage *without* a
 compiled structure, shared with every nominal run), and while the wall is present its contact
 force, the law of :class:`~stages.obstruction.Wall` (``F = k ramp(d) + c sigma(d) v``, the
 penetration ``d`` and the carriage velocity ``v`` of the true state), is added to the load input
-``P`` and updated at every RK4 substep (the plant then advances one substep per ticker call).
+``P`` and updated at every plant substep (the plant then advances one substep per ticker call).
 Placing a wall, wherever and whenever, costs nothing; deriving and generating C for the walled
 structure costs a minute of CPU per process, which no runtime user should wait for.
 :attr:`SimStage.contact_force` is the force of the last substep [N].
@@ -44,7 +44,7 @@ from ...model import build_stage
 from ...faults import FaultSet, as_fault_set
 from ...obstruction import FrictionChange, Wall
 from ...params import CALIBRATED, StageParams
-from ...sim import DEFAULT_SUBSTEPS, make_plant_stepper
+from ...sim import RK4_SUBSTEPS, make_plant_stepper
 from ..errors import RuntimeConfigError
 from ..interfaces import (Backend, EncoderReading, MonotonicClock, VirtualClock, WrapCounter,
                           WrapState)
@@ -80,7 +80,10 @@ class SimConfig:
     dt : float
         Plant tick [s] (the control period).
     substeps : int
-        RK4 steps per tick.
+        Plant steps per tick (the exponential RK4 of :func:`stages.sim.make_plant_stepper`);
+        with a wall, the contact force is Heun-updated once per step, so the default is
+        :data:`stages.sim.RK4_SUBSTEPS` (8: 0.125 ms at 1 kHz, what the contact needs), not
+        the runner's 2.
     x0 : float
         Initial carriage position [m].
     count_noise : float
@@ -103,7 +106,7 @@ class SimConfig:
     params: StageParams = field(default_factory=true_params)
     realtime: bool = True
     dt: float = 1e-3
-    substeps: int = DEFAULT_SUBSTEPS
+    substeps: int = RK4_SUBSTEPS
     x0: float = 0.0
     count_noise: float = 0.0
     current_noise: float = 0.02
