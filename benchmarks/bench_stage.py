@@ -114,9 +114,9 @@ def run_minimal(stage, duration: float,  # type: ignore[no-untyped-def]
         tick(pending, 0.0)
         pending = u
         x = unpack(xb, 3)
-        X.append(x)
+        X.extend(x)              # flat, as the runner keeps it (no GC-tracked list per tick)
     el = (time.perf_counter() - t0, time.process_time() - c0)
-    assert np.max(np.abs(np.array(X)[:, 2] - np.array(ref))) < 1e-3
+    assert np.max(np.abs(np.array(X).reshape(-1, 3)[:, 2] - np.array(ref))) < 1e-3
     return el
 
 

@@ -44,7 +44,6 @@ Examples
 from __future__ import annotations
 
 import functools
-import itertools
 import math
 import warnings
 from dataclasses import dataclass, replace
@@ -519,7 +518,7 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
     sup_state = supervisor.init() if supervisor is not None else None
     modes_ok = set(switch.modes) | {Mode.STOP} if switch is not None else set()
     events: list[SupervisorEvent] = []
-    X = [x]
+    X = list(x)                        # flat: no GC-tracked object per tick (stages.sim_kernels)
     cnt = [0] * (n + 1)
     volt = [0.0] * (n + 1)
     appl = [0.0] * (n + 1)
@@ -536,7 +535,7 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
         if not -1e30 < xp < 1e30:
             raise StageSimulationError(f"run_closed_loop: the state became non-finite at t = "
                                        f"{tl[k]:.6g} s; raise substeps (dt/substeps must "
-                                       "resolve L/R)")
+                                       "resolve the plant's fastest dynamics)")
         tk = tl[k]
         ct = floor(xp * cpm + eps)     # Encoder.counts, inlined (same arithmetic)
         c = ct if fcount is None else fcount(tk, ct, c if k else ct)
@@ -572,7 +571,7 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
                 x = unpack(xb, nx)
             else:
                 x = step(x, u)
-        X.append(x)
+        X.extend(x)
     return _result(plan, segments, X, cnt, volt, appl, mode if switch is not None else None,
                    events, fs, ix)
 
@@ -597,20 +596,19 @@ def _epoch(plant: StageModel, p: StageParams, new_p: StageParams, place_wall: bo
     return plant, new_p
 
 
-def _result(plan: _Plan, segments: list[tuple[int, StageModel, StageParams]], X: list[Any],
+def _result(plan: _Plan, segments: list[tuple[int, StageModel, StageParams]], X: list[float],
             cnt: list[int], volt: list[float], appl: list[float], mode: list[Mode] | None,
             events: list[SupervisorEvent], fs: FaultSet, ix: int) -> ClosedLoopResult:
     """The result arrays (``mode=None``: stiff throughout)."""
     n = plan.t.size - 1
-    nx = len(X[0])
-    # rows of floats -> (states, ticks): fromiter over the chained rows is ~2x np.array(X)
-    Xa = np.fromiter(itertools.chain.from_iterable(X), float, count=len(X) * nx).reshape(
-        len(X), nx).T
+    nx = segments[0][1].system.n_states
+    # the flat states of the ticks -> (states, ticks)
+    Xa = np.array(X, dtype=float).reshape(len(X) // nx, nx).T
     if not np.all(np.isfinite(Xa)):
         k = int(np.flatnonzero(~np.all(np.isfinite(Xa), axis=0))[0])
         raise StageSimulationError(f"run_closed_loop: the state became non-finite at t = "
                                    f"{plan.t[k]:.6g} s; raise substeps (dt/substeps must "
-                                   "resolve L/R)")
+                                   "resolve the plant's fastest dynamics)")
     plant = segments[0][1]
     sysm = plant.system
     names = sysm.input_names

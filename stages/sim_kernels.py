@@ -48,13 +48,18 @@ def pd_loop(kp: float, kd: float, dt: float, v_max: float, delayed: bool, x: lis
     Returns
     -------
     (states, counts, commanded, applied)
-        One entry per tick, as the general loop records them.
+        ``states``: the state of every tick one after the other (a flat list of
+        ``(n + 1) * len(x)`` floats); the others one entry per tick, as the general loop
+        records them.
     """
     n = len(tl) - 1
     nx = len(x)
     floor = math.floor
-    states = [x]
-    append = states.append
+    # the states of all ticks in one flat list: a list per tick would be a GC-tracked object
+    # that stays alive, and every 700 of them start a collection (a full one traverses the
+    # whole heap, sympy's expressions included: 2-6 us per tick in a fresh process)
+    states = list(x)
+    append = states.extend
     cnt = [0] * (n + 1)
     volt = [0.0] * (n + 1)
     # the controller's saturation within the bridge's: the bridge never clips again
