@@ -53,7 +53,7 @@ __all__ = ["ExpRK4Weights", "exp_rk4_weights", "phi_functions", "linear_part",
 
 #: Largest system the exponential step is offered for: its weights are ten dense ``n x n``
 #: matrices (for larger models use RK4 or the implicit methods).
-EXP_MAX_STATES = 16
+EXP_MAX_STATES = 64
 
 
 def phi_functions(M: np.ndarray, kmax: int = 3) -> list[np.ndarray]:

@@ -104,7 +104,8 @@ def test_step_functions_reject_a_prefix_that_is_not_a_c_identifier() -> None:
     with pytest.raises(CodegenError, match=r"function prefix '2bad-name' is not a C identifier"):
         step_functions(cf, "2bad-name")
     assert "int ok_step(int method" in step_functions(cf, "ok")
-    assert work_size(3) == 3 * 3 + 3 * 3      # n*n matrix + three n-vectors
+    assert work_size(3) == 10 * 3 * 3 + 2      # the exponential RK4's ten weights, tag, step
+    assert work_size(80) == 80 * 80 + 3 * 80  # above EXP_MAX_STATES: n*n matrix + three vectors
 
 
 def test_status_error_names_every_code_and_an_unknown_one() -> None:

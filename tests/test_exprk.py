@@ -112,12 +112,18 @@ def test_bad_linear_parts_and_methods_are_named_errors(stage_system) -> None:  #
 
 
 @needs_cc
-def test_compiled_paths_without_the_weights_refuse_the_exponential_step(stage_system) -> None:  # type: ignore[no-untyped-def]
+def test_a_compiled_step_without_its_weights_fails_instead_of_integrating_garbage(stage_system) -> None:  # type: ignore[no-untyped-def]
+    from bondgraph.codegen.csteps import METHOD_CODES, status_error
     s, p = stage_system
     be = make_backend(s, Backend.C, fallback=False)
-    with pytest.raises(SimulationError, match="exponential RK4 weights are not loaded"):
-        be.simulate_fixed(np.zeros(3), [1.0, 0.0], 1e-3, nsteps=2, method=Method.EXP_RK4,
-                          p=s.parameter_vector(p))
+    lib, ffi = be.module.lib, be.module.ffi
+    x, u = ffi.new("double[3]"), ffi.new("double[2]", [1.0, 0.0])
+    pv = ffi.new("double[]", s.parameter_vector(p).tolist())
+    code = METHOD_CODES[Method.EXP_RK4]
+    assert lib.bg_step(code, x, u, pv, 1e-3, 2, ffi.NULL) == 5          # no work buffer
+    assert lib.bg_step(code, x, u, pv, 1e-3, 2, ffi.new("double[200]")) == 5   # no tag
+    assert list(x) == [0.0, 0.0, 0.0]                                   # untouched
+    assert "weights are not loaded" in str(status_error(s, 5))
     with pytest.raises(SimulationError, match="linear= is the linear part of Method.EXP_RK4"):
         be.ticker(1e-3, method=Method.RK4, p=s.parameter_vector(p), linear=np.zeros((3, 3)))
 

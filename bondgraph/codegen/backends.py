@@ -410,6 +410,8 @@ class CBackend(_Base):
         """Fixed steps of ``dt`` [s] from ``x0``; ``U`` is ``(nsteps, m)`` or one row held."""
         x, Ua, nsteps = self._prepare(x0, U, dt, nsteps, substeps, method)
         s = self.system
+        if method is Method.EXP_RK4:
+            return self._simulate_ticker(x, Ua, dt, nsteps, substeps, p)
         X = np.empty((nsteps + 1, max(s.n_states, 1)))
         Y = np.empty((nsteps + 1, max(len(s.outputs), 1)))
         at = self.module.ffi.new("long *")
@@ -422,12 +424,39 @@ class CBackend(_Base):
         return FixedStepResult(np.arange(nsteps + 1) * dt, X[:, :s.n_states],
                                Y[:, :len(s.outputs)])
 
+    def _simulate_ticker(self, x: np.ndarray, Ua: np.ndarray, dt: float, nsteps: int,
+                         substeps: int, p: Any) -> FixedStepResult:
+        """``simulate_fixed`` with ``Method.EXP_RK4``: its weights live in a ticker's buffer
+        (``bg_simulate`` has none), so the steps go through a :class:`CTicker`."""
+        s = self.system
+        pv = self._p(p)
+        tk = self.ticker(dt, substeps=substeps, method=Method.EXP_RK4, p=pv)
+        X = np.empty((nsteps + 1, s.n_states))
+        Y = np.empty((nsteps + 1, len(s.outputs)))
+        X[0] = x
+        xl = x.tolist()
+        for k in range(nsteps):
+            uk = Ua[k if Ua.shape[0] > 1 else 0]
+            if s.outputs:
+                Y[k] = self.outputs(X[k], uk, pv)
+            xl = tk.step_list(xl, uk.tolist())
+            X[k + 1] = xl
+        if s.outputs:
+            Y[nsteps] = self.outputs(X[nsteps], Ua[-1], pv)
+        return FixedStepResult(np.arange(nsteps + 1) * dt, X, Y)
+
     def step_batch(self, X: Any, U: Any, P: Any = None, *, dt: float, substeps: int = 1,
                    nsteps: int = 1, method: Method = Method.RK4) -> np.ndarray:
         """``nsteps`` fixed steps of N samples; returns the new ``(N, n_states)``."""
         Xa, Ua, Pa, N = self._batch(X, U, P)
         Xa = Xa.copy()
         self._prepare(Xa[0], Ua[0], dt, 1, substeps, method)
+        if method is Method.EXP_RK4:      # one ticker per sample (see simulate_fixed)
+            for k in range(N):
+                Xa[k] = self._simulate_ticker(Xa[k], Ua[min(k, Ua.shape[0] - 1)][None, :], dt,
+                                              int(nsteps), substeps,
+                                              Pa[min(k, Pa.shape[0] - 1)]).x[-1]
+            return Xa
         st = self.module.lib.bg_step_batch(
             METHOD_CODES[method], N, self._ptr(Xa), self._ptr(_nz(Ua)),
             Ua.shape[1] if Ua.shape[0] > 1 else 0, self._ptr(_nz(Pa)),
