@@ -22,7 +22,7 @@ def pd_loop(kp: float, kd: float, dt: float, v_max: float, delayed: bool, x: lis
             tick: Callable[..., Any], unpack: Callable[[Any, int], list[float]], xb: Any,
             ix: int, cpm: float, eps: float, tl: list[float], ref: list[float],
             load: list[float], v_supply: float
-            ) -> tuple[list[list[float]], list[int], list[float], list[float]]:
+            ) -> tuple[list[float], list[int], list[float], list[float]]:
     """The PD loop at every tick ``k = 0 .. n``: counts, PD law, delay, saturation, tick.
 
     Parameters
