@@ -17,7 +17,9 @@ For studies that need thousands of closed-loop runs (Monte Carlo over parameters
 3. command ``v_k = clip(kp * e_k + kd * d_k, u_min, u_max)``;
 4. apply ``v_{k-1}`` (one-sample delay, ``v_{-1} = 0``) or ``v_k`` (no delay) to the actuator
    input, the other inputs held at constant values, and integrate the plant over ``dt`` with
-   fixed substeps (RK4 by default).
+   fixed substeps (RK4 by default; ``Method.EXP_RK4`` with a linear part ``linear=``, the
+   exponential RK4 of :mod:`bondgraph.exprk`, whose weights each run loads into its work
+   buffer).
 
 The loop is generic in the plant: which input is the actuator and which state or output is the
 measured position are arguments. ``bondgraph`` knows no stage; :mod:`stages` supplies the names.
