@@ -17,11 +17,16 @@ At each tick ``t_k = k dt``:
 5. the plant is advanced to ``t_{k+1}`` with the voltage and the load held (zero-order hold) by
    a fixed-step *plant stepper*: anything with ``step_list(x: list, u: list) -> list``.
 
-The default plant stepper (:func:`make_plant_stepper`) is the compiled RK4 ticker of
+The default plant stepper (:func:`make_plant_stepper`) is the compiled ticker of
 :mod:`bondgraph.codegen` (``make_backend(system, Backend.C).ticker(...)``) for the smooth
-friction; without a C compiler it falls back, with a :class:`~bondgraph.codegen.CodegenWarning`,
-to the pure-Python :class:`bondgraph.stepper.Stepper`, which integrates the same RK4 formula
-(the two agree to rounding). The stick-slip friction uses
+friction, integrating with the exponential RK4 (:data:`DEFAULT_METHOD`, ``Method.EXP_RK4``,
+:mod:`bondgraph.exprk`) in :data:`DEFAULT_SUBSTEPS` = 2 steps per tick: the electrical pole
+``L/R`` (0.093 ms on ``CALIBRATED``), which held explicit RK4 to 8 steps per tick, is integrated
+exactly through the Jacobian at steady motion (:func:`plant_linear_part`). Without a C compiler
+it falls back, with a :class:`~bondgraph.codegen.CodegenWarning`, to the pure-Python
+:class:`bondgraph.stepper.Stepper`, which integrates the same formula with the same weights
+(the two agree to rounding). ``method=Method.RK4`` (8 steps per tick by default) gives the
+integrator of earlier versions. The stick-slip friction uses
 :class:`bondgraph.stickslip.StickSlipStepper` (Python). Any other backend is plugged in with
 ``stepper_factory=``.
 
@@ -39,7 +44,6 @@ Examples
 from __future__ import annotations
 
 import functools
-import itertools
 import math
 import warnings
 from dataclasses import dataclass, replace
@@ -66,11 +70,29 @@ from .sim_kernels import pd_loop
 from .supervisor.base import Mode, Supervisor, SupervisorEvent
 
 __all__ = ["PlantStepper", "ClosedLoopResult", "StepMetrics", "step_metrics", "run_closed_loop",
-           "make_plant_stepper", "DEFAULT_SUBSTEPS", "FRICTION_RESOLUTION"]
+           "make_plant_stepper", "plant_linear_part", "DEFAULT_METHOD", "DEFAULT_SUBSTEPS",
+           "RK4_SUBSTEPS", "LINEARISATION_SPEED", "EXPLICIT_RATE_STEP", "FRICTION_RESOLUTION",
+           "plant_substeps"]
 
-#: RK4 steps per 1 ms tick: the fewest whose error after a 24 V step is at most 1e-6 of each
-#: state's range against ``solve_ivp`` at rtol 1e-12 (``docs/performance.md``, Code generation).
-DEFAULT_SUBSTEPS = 8
+#: Plant integration formula of the runner: the exponential RK4 about the Jacobian at steady
+#: motion (:func:`plant_linear_part`), exact on the electrical pole.
+DEFAULT_METHOD = Method.EXP_RK4
+#: Steps per 1 ms tick of :data:`DEFAULT_METHOD`: over the 25 s sine sweep its carriage position
+#: stays within 0.1 encoder count (47.6 nm) of a Radau reference at rtol 1e-10
+#: (``benchmarks/accuracy_stage.py``, ``docs/performance.md``, issue 9).
+DEFAULT_SUBSTEPS = 2
+#: Steps per tick of ``Method.RK4`` (the default before the exponential step): the fewest
+#: whose error after a 24 V step is at most 1e-6 of each state's range against ``solve_ivp`` at
+#: rtol 1e-12 (``docs/performance.md``, Code generation); explicit RK4 needs at least 4 for
+#: stability (``h <= 2.78 L/R``).
+RK4_SUBSTEPS = 8
+#: Largest ``h * rate`` of the explicitly integrated remainder of the exponential step [-]:
+#: :func:`plant_substeps` takes enough steps per tick that the fastest rate the linear part
+#: leaves out (the friction's sticking band, ``Fs / v_reg`` over the reflected mass) is resolved.
+EXPLICIT_RATE_STEP = 0.2
+#: Carriage speed of the operating point whose Jacobian is the exponential step's linear part
+#: [m/s] (steady motion: the viscous slope of the friction, not its steep sticking band).
+LINEARISATION_SPEED = 0.01
 #: A drifting friction factor is applied to the plant whenever it has moved by this much [-]
 #: (a 1 -> 1.5 drift is a staircase of 100 steps of 0.5 %).
 FRICTION_RESOLUTION = 5e-3
@@ -99,8 +121,84 @@ def _c_backend(friction: FrictionModel, exponent: float, wall_side: int | None,
     return make_backend(system, Backend.C, fallback=False, build="api")
 
 
+def plant_linear_part(model: StageModel, params: StageParams,
+                      jacobian: Callable[[np.ndarray, np.ndarray], Any] | None = None
+                      ) -> np.ndarray:
+    """The linear part ``A`` [1/s] of the exponential plant step: the Jacobian of the stage at
+    steady motion at :data:`LINEARISATION_SPEED` (current and load zero, no wall contact).
+
+    It holds the electrical pole ``-R/L``, the back-EMF and torque couplings and the viscous
+    slope of the friction; the friction's steep band around zero speed and the power-direction
+    switches stay in the explicitly integrated remainder. ``jacobian(x, u)`` evaluates it
+    (default the generated Python of :class:`~bondgraph.numeric.BoundModel`).
+
+    Examples
+    --------
+    >>> from stages import CALIBRATED, build_stage
+    >>> A = plant_linear_part(build_stage(CALIBRATED), CALIBRATED)
+    >>> bool(abs(A[0, 0] + CALIBRATED.R / CALIBRATED.L) < 1e-6 * CALIBRATED.R / CALIBRATED.L)
+    True
+    """
+    sysm = model.system
+    x = model.initial_state(0.0)
+    iw = sysm.state_index("motor.rotor.w")
+    x[iw] = LINEARISATION_SPEED * params.Kg / (params.r_s * math.tan(params.lam))
+    if jacobian is None:
+        jacobian = _bound_model(model, params).jacobian
+    return np.asarray(jacobian(x, np.zeros(len(sysm.input_names))), dtype=float)
+
+
+def _bound_model(model: StageModel, params: StageParams) -> BoundModel:
+    """The generated Python of ``model`` with ``params`` bound (its construction checks the
+    parameters, about 2 ms: done once per model, obstruction and parameter set, not once per
+    run; the obstruction is part of the key since ``StageModel`` does not compare it)."""
+    try:
+        return _bound_cached(model, model.obstruction, params)
+    except TypeError:                  # an unhashable obstruction (a load given as an array)
+        return BoundModel(model.system, model.parameter_values(params))
+
+
+def plant_substeps(model: StageModel, params: StageParams, dt: float,
+                   method: Method = DEFAULT_METHOD) -> int:
+    """Steps per tick :func:`run_closed_loop` takes when ``substeps`` is not given.
+
+    ``Method.RK4`` (and the other methods): :data:`RK4_SUBSTEPS`. The stick-slip realisation:
+    :data:`DEFAULT_SUBSTEPS` (:func:`make_plant_stepper` turns them into RK4's 8). The
+    exponential RK4: at least :data:`DEFAULT_SUBSTEPS`, and enough that ``h`` times the largest rate the linear
+    part leaves to the explicit remainder (the spectral radius of the Jacobian at rest minus
+    :func:`plant_linear_part`: the friction's sticking band, about 370 1/s on ``CALIBRATED``)
+    is at most :data:`EXPLICIT_RATE_STEP`; a narrower band (smaller ``v_reg``) or a higher
+    breakaway force takes more steps.
+
+    Examples
+    --------
+    >>> from stages import CALIBRATED, build_stage
+    >>> st = build_stage(CALIBRATED)
+    >>> plant_substeps(st, CALIBRATED, 1e-3), plant_substeps(st, CALIBRATED, 1e-3, Method.RK4)
+    (2, 8)
+    >>> narrow = CALIBRATED.with_values({"v_reg": CALIBRATED.v_reg / 4})
+    >>> plant_substeps(build_stage(narrow), narrow, 1e-3)
+    8
+    """
+    if method is not Method.EXP_RK4:
+        return RK4_SUBSTEPS              # the default of every method before the exponential
+    if model.friction is FrictionModel.STICK_SLIP:
+        return DEFAULT_SUBSTEPS          # make_plant_stepper runs RK4 with 4x as many
+    J0 = np.asarray(_bound_model(model, params).jacobian(
+        model.initial_state(0.0), np.zeros(len(model.system.input_names))), dtype=float)
+    rate = float(np.max(np.abs(np.linalg.eigvals(J0 - plant_linear_part(model, params)))))
+    return max(DEFAULT_SUBSTEPS, math.ceil(dt * rate / EXPLICIT_RATE_STEP - 1e-9))
+
+
+@functools.lru_cache(maxsize=16)
+def _bound_cached(model: StageModel, obstruction: Obstruction | None,
+                  params: StageParams) -> BoundModel:
+    return BoundModel(model.system, model.parameter_values(params))
+
+
 def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: StageParams, *,
-                       backend: Backend = Backend.C) -> PlantStepper:
+                       backend: Backend = Backend.C, method: Method = DEFAULT_METHOD
+                       ) -> PlantStepper:
     """The default fixed-step backend for ``model`` with the parameter set ``params``.
 
     Parameters
@@ -110,15 +208,19 @@ def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: Stag
     dt : float
         Control period [s].
     substeps : int
-        RK4 steps per period.
+        Integration steps per period (:data:`DEFAULT_SUBSTEPS` for the exponential RK4,
+        :data:`RK4_SUBSTEPS` for RK4).
     params : StageParams
         Parameter values (applied without recompiling).
     backend : Backend
-        ``Backend.C`` (default): the compiled RK4 ticker of :mod:`bondgraph.codegen`; if no C
+        ``Backend.C`` (default): the compiled ticker of :mod:`bondgraph.codegen`; if no C
         compiler is available, a :class:`~bondgraph.codegen.CodegenWarning` is issued and the
         Python :class:`~bondgraph.stepper.Stepper` is used. ``Backend.NUMPY``: the Python
         ``Stepper``. The stick-slip realisation always uses the Python
-        :class:`~bondgraph.stickslip.StickSlipStepper`.
+        :class:`~bondgraph.stickslip.StickSlipStepper` (RK4 between its events).
+    method : Method
+        ``Method.EXP_RK4`` (default, about :func:`plant_linear_part`) or ``Method.RK4`` (or
+        another :class:`~bondgraph.stepper.Method`).
 
     Returns
     -------
@@ -129,30 +231,40 @@ def make_plant_stepper(model: StageModel, dt: float, substeps: int, params: Stag
     --------
     >>> from stages import CALIBRATED, build_stage
     >>> st = build_stage(CALIBRATED)
-    >>> x = make_plant_stepper(st, 1e-3, 8, CALIBRATED).step_list([0.0, 0.0, 0.0], [12.0, 0.0])
+    >>> x = make_plant_stepper(st, 1e-3, 2, CALIBRATED).step_list([0.0, 0.0, 0.0], [12.0, 0.0])
     >>> x[0] > 0                       # the current rises under 12 V
     True
     """
     if not isinstance(backend, Backend):
         raise StageSignalError(f"make_plant_stepper: backend must be a bondgraph.codegen.Backend "
                                f"(Backend.C or Backend.NUMPY), got {backend!r}")
+    if not isinstance(method, Method):
+        raise StageSignalError(f"make_plant_stepper: method must be a bondgraph.Method "
+                               f"(Method.EXP_RK4 or Method.RK4), got {method!r}")
     values: Mapping[Any, float] = model.parameter_values(params)
     if model.friction is FrictionModel.STICK_SLIP:
         assert model.friction_input is not None
+        # RK4 between the events: the exponential step's count is scaled to RK4's (2 -> 8)
+        rk4_steps = substeps * (RK4_SUBSTEPS // DEFAULT_SUBSTEPS) if method is \
+            Method.EXP_RK4 else substeps
         return StickSlipStepper(model.system, model.friction_input, model.velocity_output,
-                                params.friction_law(), dt, substeps, values)
+                                params.friction_law(), dt, rk4_steps, values)
+    exp = method is Method.EXP_RK4
     if backend is Backend.C:
         if compiler_available():
             wall = model.obstruction.wall if model.obstruction is not None else None
             be = _c_backend(model.friction, model.params.friction_exponent,
                             None if wall is None else wall.side,
                             None if model.bridge.value == "averaged" else model.bridge)
-            return be.ticker(dt, substeps=substeps, method=Method.RK4,
-                             p=model.system.parameter_vector(values))
+            pv = model.system.parameter_vector(values)
+            linear = plant_linear_part(model, params, lambda x, u: be.jacobian(x, u, pv)) \
+                if exp else None
+            return be.ticker(dt, substeps=substeps, method=method, p=pv, linear=linear)
         warnings.warn("make_plant_stepper: no C compiler found (install gcc or clang); the "
-                      "stage runs on the pure-Python Stepper (same RK4 result, about 100x "
+                      "stage runs on the pure-Python Stepper (same result, about 100x "
                       "slower)", CodegenWarning, stacklevel=3)
-    return Stepper(model.system, dt, Method.RK4, substeps, values)
+    linear = plant_linear_part(model, params) if exp else None
+    return Stepper(model.system, dt, method, substeps, values, linear=linear)
 
 
 def _reference(reference: Any, t: np.ndarray) -> np.ndarray:
@@ -270,13 +382,14 @@ def _plan(model: StageModel, p: StageParams, reference: Any, n: int, dt: float,
 
 def run_closed_loop(model: StageModel, reference: Any, duration: float,
                     controller: Controller | Mapping[Mode, Controller], *,
-                    dt: float | None = None, substeps: int = DEFAULT_SUBSTEPS,
+                    dt: float | None = None, substeps: int | None = None,
                     params: StageParams | None = None, x0: float = 0.0,
                     obstruction: Obstruction | None = None, load: Any = None,
                     faults: FaultSet | Fault | Any = None, supervisor: Supervisor | None = None,
                     measure_current: bool = False, backend: Backend = Backend.C,
                     stepper_factory: StepperFactory | None = None,
-                    friction_resolution: float = FRICTION_RESOLUTION) -> ClosedLoopResult:
+                    friction_resolution: float = FRICTION_RESOLUTION,
+                    method: Method = DEFAULT_METHOD) -> ClosedLoopResult:
     """Run the stage under a sampled controller, with faults and a supervisor.
 
     Parameters
@@ -293,10 +406,11 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
         a mapping becomes a bumpless :class:`~stages.control.ModeSwitch`.
     dt : float, optional
         Control period [s]; default ``controller.dt``.
-    substeps : int
-        Plant RK4 steps per tick (default :data:`DEFAULT_SUBSTEPS` = 8). The calibrated set's
-        electrical time constant ``L/R`` is about 0.1 ms, so keep ``dt / substeps`` at or below
-        about 0.2 ms.
+    substeps : int, optional
+        Plant integration steps per tick; default :func:`plant_substeps`: 2 for the exponential
+        RK4 on ``CALIBRATED`` (more for a narrower friction band), :data:`RK4_SUBSTEPS` (8) for
+        ``method=Method.RK4`` (whose stability needs ``dt / substeps`` at or below about 2.78
+        ``L/R``, 0.26 ms on ``CALIBRATED``) and for the stick-slip realisation.
     params : StageParams, optional
         Parameter set; default the model's. Applied without recompiling.
     x0 : float
@@ -321,6 +435,9 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
         ``(model, dt, substeps, params) -> PlantStepper``; replaces :func:`make_plant_stepper`.
     friction_resolution : float
         A drifting friction factor is applied whenever it moved by this much [-].
+    method : Method
+        Plant integration formula of the default stepper: :data:`DEFAULT_METHOD`
+        (``Method.EXP_RK4``) or ``Method.RK4`` (the formula of earlier versions).
 
     Returns
     -------
@@ -344,6 +461,9 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
     if not (dt > 0 and math.isfinite(duration) and duration > 0):
         raise StageSignalError(f"run_closed_loop: dt = {dt} s and duration = {duration} s must be "
                                "positive")
+    if substeps is None:
+        substeps = plant_substeps(model, model.params if params is None else params, dt,
+                                  method) if isinstance(method, Method) else DEFAULT_SUBSTEPS
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise StageSignalError(f"run_closed_loop: substeps must be a positive integer, got "
                                f"{substeps!r}")
@@ -353,7 +473,8 @@ def run_closed_loop(model: StageModel, reference: Any, duration: float,
     n = int(round(duration / dt))
     plan = _plan(model, p, reference, n, dt, obs, load, fs, float(friction_resolution))
     plant = _plant_model(model, obs, plan.wall, p)
-    factory: StepperFactory = (functools.partial(make_plant_stepper, backend=backend)
+    factory: StepperFactory = (functools.partial(make_plant_stepper, backend=backend,
+                                                 method=method)
                                if stepper_factory is None else stepper_factory)
     return _loop(plant, p, plan, ctl, switch, supervisor, fs, x0, dt, substeps, factory,
                  bool(measure_current))
@@ -400,7 +521,7 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
     sup_state = supervisor.init() if supervisor is not None else None
     modes_ok = set(switch.modes) | {Mode.STOP} if switch is not None else set()
     events: list[SupervisorEvent] = []
-    X = [x]
+    X = list(x)                        # flat: no GC-tracked object per tick (stages.sim_kernels)
     cnt = [0] * (n + 1)
     volt = [0.0] * (n + 1)
     appl = [0.0] * (n + 1)
@@ -417,7 +538,7 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
         if not -1e30 < xp < 1e30:
             raise StageSimulationError(f"run_closed_loop: the state became non-finite at t = "
                                        f"{tl[k]:.6g} s; raise substeps (dt/substeps must "
-                                       "resolve L/R)")
+                                       "resolve the plant's fastest dynamics)")
         tk = tl[k]
         ct = floor(xp * cpm + eps)     # Encoder.counts, inlined (same arithmetic)
         c = ct if fcount is None else fcount(tk, ct, c if k else ct)
@@ -453,7 +574,7 @@ def _loop(plant: StageModel, p: StageParams, plan: _Plan, controller: Controller
                 x = unpack(xb, nx)
             else:
                 x = step(x, u)
-        X.append(x)
+        X.extend(x)
     return _result(plan, segments, X, cnt, volt, appl, mode if switch is not None else None,
                    events, fs, ix)
 
@@ -478,20 +599,19 @@ def _epoch(plant: StageModel, p: StageParams, new_p: StageParams, place_wall: bo
     return plant, new_p
 
 
-def _result(plan: _Plan, segments: list[tuple[int, StageModel, StageParams]], X: list[Any],
+def _result(plan: _Plan, segments: list[tuple[int, StageModel, StageParams]], X: list[float],
             cnt: list[int], volt: list[float], appl: list[float], mode: list[Mode] | None,
             events: list[SupervisorEvent], fs: FaultSet, ix: int) -> ClosedLoopResult:
     """The result arrays (``mode=None``: stiff throughout)."""
     n = plan.t.size - 1
-    nx = len(X[0])
-    # rows of floats -> (states, ticks): fromiter over the chained rows is ~2x np.array(X)
-    Xa = np.fromiter(itertools.chain.from_iterable(X), float, count=len(X) * nx).reshape(
-        len(X), nx).T
+    nx = segments[0][1].system.n_states
+    # the flat states of the ticks -> (states, ticks)
+    Xa = np.array(X, dtype=float).reshape(len(X) // nx, nx).T
     if not np.all(np.isfinite(Xa)):
         k = int(np.flatnonzero(~np.all(np.isfinite(Xa), axis=0))[0])
         raise StageSimulationError(f"run_closed_loop: the state became non-finite at t = "
                                    f"{plan.t[k]:.6g} s; raise substeps (dt/substeps must "
-                                   "resolve L/R)")
+                                   "resolve the plant's fastest dynamics)")
     plant = segments[0][1]
     sysm = plant.system
     names = sysm.input_names
@@ -508,8 +628,7 @@ def _result(plan: _Plan, segments: list[tuple[int, StageModel, StageParams]], X:
     bounds = [k for k, _, _ in segments] + [n + 1]
     for (k0, mk, pk), k1 in zip(segments, bounds[1:]):
         if k1 > k0:
-            Y[:, k0:k1] = BoundModel(sysm, mk.parameter_values(pk)).outputs_batch(
-                Xa[:, k0:k1], U[:, k0:k1])
+            Y[:, k0:k1] = _bound_model(mk, pk).outputs_batch(Xa[:, k0:k1], U[:, k0:k1])
     side = plan.wall.side if plan.wall is not None else 1
     force = side * Y[io.index("wall.force")] if "wall.force" in io else np.zeros(n + 1)
     pin = (np.array([fs.driver_fault(tk) for tk in plan.t.tolist()], dtype=bool) if fs

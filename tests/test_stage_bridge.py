@@ -21,6 +21,7 @@ import math
 import numpy as np
 import pytest
 
+from bondgraph.stepper import Method
 from stages import CALIBRATED
 from stages.errors import StageModelError
 from stages.model import BridgeMode, bridge_voltage, build_stage
@@ -39,7 +40,9 @@ def stages_():  # type: ignore[no-untyped-def]
 
 
 def _run(stage, u: float, v0: float, n: int):  # type: ignore[no-untyped-def]
-    st = make_plant_stepper(stage, 1e-3, 8, P)
+    # classic RK4 on both: the exponential step's linear part differs between the bridges,
+    # which would make equal equations differ by the integrator's error (~1e-7 relative)
+    st = make_plant_stepper(stage, 1e-3, 8, P, method=Method.RK4)
     x = list(stage.system.state_vector({"motor.rotor.w": v0 * P.Kg / p_lead}))
     iw = stage.system.state_names.index("motor.rotor.w")
     ii = stage.system.state_names.index("motor.L.i")
