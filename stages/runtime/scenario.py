@@ -151,14 +151,18 @@ class Table3:
     soft_error: float
     soft_peak: float
     detection_delay: float
+    supply: float = 24.0
 
     def markdown(self) -> str:
-        ratio = self.soft_peak / self.stiff_peak * 100 if self.stiff_peak else math.nan
+        # the paper's 69.86 % is 16.77 V of its stiff peak, which is the 24 V supply; the
+        # stiff peak here stops at the switch (often before saturation), so the ratio is taken
+        # of the supply, as the paper's numbers are
+        ratio = self.soft_peak / self.supply * 100
         rows = [("stiff: max tracking error [mm]", "0.051", f"{self.stiff_error * 1e3:.3f}"),
                 ("stiff: peak voltage [V]", "24", f"{self.stiff_peak:.2f}"),
                 ("soft: max tracking error [mm]", "0.535", f"{self.soft_error * 1e3:.3f}"),
                 ("soft: peak voltage [V]", "16.77", f"{self.soft_peak:.2f}"),
-                ("soft / stiff peak voltage [%]", "69.86", f"{ratio:.2f}"),
+                (f"soft: peak of the {self.supply:g} V supply [%]", "69.86", f"{ratio:.2f}"),
                 ("detection delay [s]", "0.095", f"{self.detection_delay:.3f}")]
         w = max(len(r[0]) for r in rows)
         out = [f"| {'Table 3':<{w}} | paper | this run |", f"|{'-' * (w + 2)}|-------|----------|"]
