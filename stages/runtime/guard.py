@@ -45,16 +45,18 @@ def run_guarded(argv: Sequence[str], safe: Callable[[], str], *,
     way. A negative status is the signal that killed the child.
     """
     child = subprocess.Popen(list(argv))
-    if announce is not None:
-        announce(child.pid)
 
     def forward(signum: int, frame: object) -> None:
         try:
             child.send_signal(signum)
-        except ProcessLookupError:
+        except ProcessLookupError:       # pragma: no cover - exited between poll() and kill()
             pass
 
+    # forwarding is in place before the child is announced: whoever acts on the announcement
+    # (systemd, a test) may signal the guard at once
     old = {s: signal.signal(s, forward) for s in (signal.SIGINT, signal.SIGTERM)}
+    if announce is not None:
+        announce(child.pid)
     try:
         while True:
             try:

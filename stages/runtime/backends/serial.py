@@ -99,10 +99,16 @@ class _FdPort:
         except OSError as exc:
             raise HardwareError(f"serial port {path}: cannot open ({exc.strerror}); check the "
                                 "path and that the user is in the 'dialout' group") from None
-        tty.setraw(self.fd)
-        attrs = termios.tcgetattr(self.fd)
-        attrs[4] = attrs[5] = _BAUD[baud]
-        termios.tcsetattr(self.fd, termios.TCSANOW, attrs)
+        try:
+            tty.setraw(self.fd)
+            attrs = termios.tcgetattr(self.fd)
+            attrs[4] = attrs[5] = _BAUD[baud]
+            termios.tcsetattr(self.fd, termios.TCSANOW, attrs)
+        except termios.error as exc:          # a regular file, /dev/null, a socket, ...
+            os.close(self.fd)
+            raise HardwareError(f"serial port {path}: not a terminal ({exc.args[-1]}); give the "
+                                "device's tty (/dev/ttyACM0, /dev/ttyUSB0, the emulator's "
+                                "/dev/pts/N)") from None
 
     def write(self, data: bytes) -> None:
         os.write(self.fd, data)
