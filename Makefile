@@ -49,12 +49,17 @@ mutation-smoke: $(MUTSTAMP)
 	MPLBACKEND=Agg $(PY) tools/mutation.py --preset smoke --min-score 0.9
 
 # branch coverage of bondgraph and stages, uncovered branches listed; HTML report in out/coverage
-# (two xdist workers: the 2 cores of the reference box; COV_WORKERS=0 runs in one process)
+# (two xdist workers: the 2 cores of the reference box; COV_WORKERS=0 runs in one process).
+# Child processes (the CLI and runtime tests start python -m ...) are measured too: the
+# [tool.coverage.run] section of pyproject.toml (patch = subprocess, parallel data files in out/,
+# combined by pytest-cov at the end); the per-package figures: tools/coverage_summary.py
 COV_WORKERS ?= 2
 coverage: $(MUTSTAMP)
+	rm -f out/.coverage out/.coverage.*
 	MPLBACKEND=Agg $(PY) -m pytest -n $(COV_WORKERS) -p no:randomly --cov=bondgraph --cov=stages --cov-branch \
 		--cov-report=term-missing:skip-covered --cov-report=html:out/coverage \
 		--cov-report=json:out/coverage.json
+	$(PY) tools/coverage_summary.py out/coverage.json
 
 
 # the documentation site (Sphinx + numpydoc + sphinx-gallery): warnings are errors, the gallery

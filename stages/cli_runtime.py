@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -209,13 +210,20 @@ def _fit_on_sim(sc: Any, out: Path) -> Any:
 def _guarded(args: argparse.Namespace, argv: list[str]) -> int:
     from .runtime.guard import run_guarded, safe_state_for
     hw = args.hardware
+    made = None
     if args.backend == "serial" and args.port and not hw:
         import tempfile
-        fd, hw = tempfile.mkstemp(suffix=".json")
-        Path(hw).write_text(json.dumps({"port": args.port}))
+        fd, hw = tempfile.mkstemp(prefix="stage-twin-port.", suffix=".json")
+        os.close(fd)
+        made = Path(hw)
+        made.write_text(json.dumps({"port": args.port}))
     cmd = [sys.executable, "-m", "stages.cli"] + argv + ["--no-guard"]
-    return run_guarded(cmd, safe_state_for(args.backend, hw),
-                       announce=lambda pid: print(f"guard: loop pid {pid}", flush=True))
+    try:
+        return run_guarded(cmd, safe_state_for(args.backend, hw),
+                           announce=lambda pid: print(f"guard: loop pid {pid}", flush=True))
+    finally:
+        if made is not None:               # the port file served the guard's safe state only
+            made.unlink()
 
 
 def run_command(args: argparse.Namespace) -> int:
