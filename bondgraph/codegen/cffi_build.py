@@ -20,6 +20,7 @@ Two ways to build, chosen per module:
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import importlib.machinery
@@ -34,7 +35,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Any, Literal
+from typing import Any, Iterator, Literal
 
 from .cemit import CodegenError
 
@@ -188,10 +189,25 @@ def _build_shared(cc: str, source: str, cdef: str, flags: tuple[str, ...], tmp: 
     cmd = [cc, *flags, "-shared", "-fPIC", "-o", str(out), str(src), "-lm"]
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
-        log = (done.stderr or done.stdout).strip().splitlines()
+        log = (done.stderr or done.stdout).strip().splitlines() or [
+            f"no output, exit status {done.returncode}"]
         raise CodegenError(f"compiling module {name} with {cc} failed: {' | '.join(log[:6])}; "
                            "the generated source is reproducible with emit_c(system)")
     return out
+
+
+@contextlib.contextmanager
+def _build_dir(root: Path) -> Iterator[str]:
+    """A temporary build folder inside the cache ``root`` (created if missing); an unwritable
+    cache is a :class:`CodegenError` naming it and the fix."""
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        tmp = tempfile.TemporaryDirectory(dir=root, prefix=".build-")
+    except OSError as exc:
+        raise CodegenError(f"the module cache {str(root)!r} is not writable ({exc.strerror}); "
+                           "give cache= or set BONDGRAPH_CACHE to a writable folder") from None
+    with tmp as name:
+        yield name
 
 
 def compile_module(source: str, cdef: str, *, tag: str = "bg",
@@ -251,8 +267,7 @@ def compile_module(source: str, cdef: str, *, tag: str = "bg",
     if mode == "abi":
         path = root / f"{name}.abi.so"
         if not path.exists():
-            root.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=root, prefix=".build-") as tmp:
+            with _build_dir(root) as tmp:
                 os.replace(_build_shared(cc, source, cdef, tuple(flags), tmp, name), path)
             compiled = True
         ffi, lib = _dlopen(str(path), cdef)
@@ -261,8 +276,7 @@ def compile_module(source: str, cdef: str, *, tag: str = "bg",
     if not path.exists():
         ffi = cffi.FFI()
         ffi.cdef(cdef)
-        root.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=root, prefix=".build-") as tmp:
+        with _build_dir(root) as tmp:
             ffi.set_source(name, source, extra_compile_args=list(flags), libraries=["m"])
             try:
                 built = Path(ffi.compile(tmpdir=tmp, verbose=False))
