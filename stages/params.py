@@ -297,7 +297,8 @@ class StageParams:
         if fitted_to is not None:
             for n in values:
                 info[n] = ParamInfo(info[n].unit, info[n].description, fitted_to)
-        return _dc_replace(self, **{k: float(v) for k, v in values.items()},
+        # checked and made floats by __post_init__ (a bad value names the parameter there)
+        return _dc_replace(self, **dict(values),
                            name=self.name if name is None else name, info=info)
 
     # ------------------------------------------------------------------ files
