@@ -291,6 +291,14 @@ def simulate(system: "ODESystem", t_span: tuple[float, float] | Sequence[float],
                 msg = (f"system {system.name!r}: {method} failed at t={d.t:.9g}: {what} (state "
                        f"{_state_text(system, d.x)}; largest {_largest(system, d.x)}); the "
                        "model diverged, or a parameter or input is out of range")
+                # solve_ivp drops what it computed when the right-hand side raises: the output
+                # points before the failure are recovered by solving up to the last of them
+                # (a state may have left its domain a little before the failing evaluation:
+                # a retry that fails again is cut back to the points before that failure)
+                if not throw:
+                    part = _before_failure(solve_ivp, fun, ta, xs, pts[pts < d.t], kw)
+                    if part is not None:
+                        ts, xsol = ts + [part[0]], xsol + [part[1]]
                 return _failed(system, model, sigs, ts, xsol, d.t, d.x, msg, n_rhs, throw,
                                d.exc, records)
             except BondGraphError:
@@ -457,6 +465,26 @@ def _t_eval(t_eval: Any, t0: float, t1: float) -> np.ndarray:
         raise SimulationError(f"t_eval point {out[0]} [s] lies outside t_span ({t0}, {t1}); "
                               "drop it or widen the span")
     return te
+
+
+def _before_failure(solve_ivp: Any, fun: Any, ta: float, xs: np.ndarray, before: np.ndarray,
+                    kw: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The output points ``before`` a failure, solved again from ``(ta, xs)``; ``None`` when
+    none can be had (at most four tries, each cut back to the points before its failure)."""
+    opts = {k: kw[k] for k in ("method", "rtol", "atol", "max_step")}
+    for _ in range(4):
+        before = before[before >= ta]
+        if before.size == 0:
+            return None
+        if before[-1] == ta:                 # only the start: nothing to solve
+            return before[:1], np.asarray(xs, dtype=float).reshape(-1, 1)
+        try:
+            sol = solve_ivp(fun, (ta, float(before[-1])), xs, t_eval=before, **opts)
+        except _Diverged as d:
+            before = before[before < d.t]
+            continue
+        return (sol.t, sol.y) if sol.status == 0 else None
+    return None
 
 
 def _state_text(system: "ODESystem", x: np.ndarray) -> str:
