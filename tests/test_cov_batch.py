@@ -161,3 +161,52 @@ def test_named_array_to_xarray_or_how_to_get_it() -> None:
     else:
         x = _arr().to_xarray()
         assert x.dims == ("R1.R", "time") and float(x.sel({"R1.R": 2.0, "time": 1.0})) == 4.0
+
+
+# ------------------------------------------------------------------------------ sweep
+def _rc():  # type: ignore[no-untyped-def]
+    from bondgraph.library import rc_circuit
+    return rc_circuit(R=1.0, C=1.0).compile()
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"t_span": (1.0, 1.0)}, r"t_span must increase, got \(1.0, 1.0\)"),
+    ({"integrator": "rk4"}, r"integrator must be FixedStep\(dt\) or Adaptive\(\), got 'rk4'"),
+    ({"t_eval": [0.5, 0.2]}, r"t_eval must increase strictly within t_span \(0.0, 1.0\)"),
+    ({"t_eval": [0.0, 2.0]}, r"t_eval must increase strictly within t_span \(0.0, 1.0\)"),
+    ({"signals": ["R.q"]}, r"cannot record 'R.q': it is no state, output or input of 'rc'; "
+                           r"known: C.v"),
+    ({"signals": []}, r"signals is empty: name at least one state, output or input to record"),
+    ({"chunk_size": 0}, r"chunk_size must be a positive integer, got 0"),
+    ({"chunk_size": True}, r"chunk_size must be a positive integer, got True"),
+    ({"workers": 0}, r"workers must be a positive integer, got 0"),
+])
+def test_sweep_argument_errors(kw: dict, message: str) -> None:
+    from bondgraph.batch import sweep
+    args = {"t_span": (0.0, 1.0), "inputs": {"V": 1.0}, "progress": False, **kw}
+    with pytest.raises(SweepError, match=message):
+        sweep(_rc(), grid({"R.R": [1.0, 2.0]}), **args)
+
+
+def test_sweep_records_an_input_and_names_unknown_signals_by_key() -> None:
+    from bondgraph.batch import sweep
+    res = sweep(_rc(), grid({"R.R": [1.0, 2.0]}), (0.0, 1.0), inputs={"V": 1.0},
+                t_eval=[0.0, 1.0], signals=["C.v", "V"], progress=False)
+    assert res.signals == ("C.v", "V")
+    assert res["V"].data.tolist() == [[1.0, 1.0], [1.0, 1.0]]      # the held input
+    v1 = res["C.v"].sel({"R.R": 2.0}).data                        # tau = R C = 2 s
+    assert v1[-1] == pytest.approx(1 - math.exp(-0.5), rel=1e-5)
+    with pytest.raises(KeyError, match=r"no signal 'C.q' in the sweep; recorded: C.v, V"):
+        res["C.q"]
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"dt": 0.0}, r"FixedStep: dt must be a positive number of seconds, got 0.0"),
+    ({"dt": 1e-3, "method": "rk4"}, r"FixedStep: method must be a Method, got 'rk4'"),
+    ({"dt": 1e-3, "substeps": 0}, r"FixedStep: substeps must be a positive integer, got 0"),
+])
+def test_fixed_step_settings(kw: dict, message: str) -> None:
+    from bondgraph import SimulationError
+    from bondgraph.batch import FixedStep
+    with pytest.raises(SimulationError, match=message):
+        FixedStep(**kw)
