@@ -177,6 +177,8 @@ def test_gpiod_without_the_package_says_how_to_install_it() -> None:
                                                  r"install 'bondgraph-twin\[gpio\]'\); or use "
                                                  r"gpio='sysfs'"):
         GpiodLine("gpiochip1", 16, output=True)
+    with pytest.raises(RuntimeConfigError, match=r"gpio='gpiod' needs the gpiod package"):
+        open_line(LineSpec("gpiochip1", 16, 48), "gpiod", "/", output=True)
 
 
 # ---------------------------------------------------------------------------------- guard
