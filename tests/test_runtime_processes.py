@@ -40,8 +40,11 @@ RELAXED = SafetyLimits(max_overruns=10 ** 6, watchdog=1.0)
 
 
 def emulator(*args: str) -> tuple[subprocess.Popen[str], str]:
+    # never under coverage (make coverage): a traced plant falls behind real time, and it is
+    # killed at the end anyway; its code is measured in tests/test_cov_runtime_emulator.py
+    env = {k: v for k, v in os.environ.items() if not k.startswith("COVERAGE_")}
     proc = subprocess.Popen([sys.executable, "-m", "stages.runtime.emulator", *args],
-                            cwd=ROOT, stdout=subprocess.PIPE, text=True)
+                            cwd=ROOT, stdout=subprocess.PIPE, text=True, env=env)
     assert proc.stdout is not None
     line = proc.stdout.readline().strip()
     return proc, line
