@@ -58,8 +58,8 @@ coverage: $(MUTSTAMP)
 	rm -f out/.coverage out/.coverage.*
 	MPLBACKEND=Agg $(PY) -m pytest -n $(COV_WORKERS) -p no:randomly --cov=bondgraph --cov=stages --cov-branch \
 		--cov-report=term-missing:skip-covered --cov-report=html:out/coverage \
-		--cov-report=json:out/coverage.json
-	$(PY) tools/coverage_summary.py out/coverage.json
+		--cov-report=json:out/coverage.json; status=$$?; \
+		$(PY) tools/coverage_summary.py out/coverage.json; exit $$status
 
 
 # the documentation site (Sphinx + numpydoc + sphinx-gallery): warnings are errors, the gallery
