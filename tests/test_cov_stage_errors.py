@@ -127,3 +127,40 @@ def test_homing_errors(kw: dict, message: str) -> None:
 
 def test_the_calibrated_set_is_what_build_stage_takes_by_default() -> None:
     assert build_stage().params == CALIBRATED
+
+
+def test_runtime_value_errors_and_lifecycle_misuse() -> None:
+    from stages.runtime import Lifecycle, LifecycleError, RuntimeConfigError, WrapCounter
+    from stages.runtime.interfaces import MonotonicClock
+    with pytest.raises(RuntimeConfigError, match=r"MonotonicClock: spin must be >= 0 \[s\], got "
+                                                 r"-1e-06"):
+        MonotonicClock(-1e-6)
+    for bits in (1, 65, True, 32.0):
+        with pytest.raises(RuntimeConfigError, match=rf"WrapCounter: bits must be an integer in "
+                                                     rf"2..64, got {bits!r}"):
+            WrapCounter(bits, 10)                                # type: ignore[arg-type]
+    life = Lifecycle().configure()
+    with pytest.raises(LifecycleError, match=r"configure: the axis is configured, not "
+                                             r"unconfigured"):
+        life.configure()
+    armed = life.arm()
+    assert armed.armed and armed.disarm().state.value == "configured"
+
+
+def test_feedforward_and_response_refusals() -> None:
+    import dataclasses
+
+    import numpy as np
+
+    from stages.control.feedforward import FeedforwardPD
+    from stages.response import rise_and_settling
+    ff = FeedforwardPD.from_params(CALIBRATED)
+    with pytest.raises(StageSignalError, match=r"FeedforwardPD: friction must be the 10 numbers "
+                                               r"\(Fc\+, Fs\+, vs\+, b\+, Fc-, Fs-, vs-, b-, d, "
+                                               r"band\); build it with from_params"):
+        dataclasses.replace(ff, friction=ff.friction[:9])
+    with pytest.raises(StageSignalError, match=r"FeedforwardPD: v_reg must be > 0 \[m/s\], got "
+                                               r"0.0"):
+        dataclasses.replace(ff, v_reg=0.0)
+    t = np.linspace(0.0, 0.1, 11)
+    assert all(math.isnan(x) for x in rise_and_settling(t, np.zeros(11), 0.0))  # no final value
