@@ -64,10 +64,12 @@ def test_a_backend_must_be_a_backend() -> None:
         make_backend(rc(), "c")                                 # type: ignore[arg-type]
 
 
-def _backends(tmp_path):  # type: ignore[no-untyped-def]
+@pytest.fixture(scope="module")
+def backends(tmp_path_factory):  # type: ignore[no-untyped-def]
+    """The numpy backend and (with a compiler) the C one, compiled once for this module."""
     out = [make_backend(rc(), Backend.NUMPY)]
     if compiler_available():
-        out.append(make_backend(rc(), Backend.C, cache=tmp_path))
+        out.append(make_backend(rc(), Backend.C, cache=tmp_path_factory.mktemp("cache")))
     return out
 
 
@@ -94,14 +96,14 @@ def _backends(tmp_path):  # type: ignore[no-untyped-def]
     (lambda b: b.ticker(1e-3, method="euler"), r"method must be a (bondgraph.stepper.)?Method, "
                                                r"got 'euler'"),
 ])
-def test_malformed_arguments_name_the_system_and_the_shape(tmp_path, call, message: str) -> None:  # type: ignore[no-untyped-def]
-    for b in _backends(tmp_path):
+def test_malformed_arguments_name_the_system_and_the_shape(backends, call, message: str) -> None:  # type: ignore[no-untyped-def]
+    for b in backends:
         with pytest.raises(SimulationError, match=message):
             call(b)
 
 
-def test_rhs_and_parameters_by_mapping_by_hand(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    for b in _backends(tmp_path):
+def test_rhs_and_parameters_by_mapping_by_hand(backends) -> None:  # type: ignore[no-untyped-def]
+    for b in backends:
         assert b.rhs([2.0], [5.0]).tolist() == [pytest.approx(3.0 / TAU, rel=1e-15)]
         assert b.rhs([2.0], [5.0], {"R.R": 2 * R}).tolist() == \
             [pytest.approx(3.0 / (2 * TAU), rel=1e-15)]
@@ -111,7 +113,7 @@ def test_rhs_and_parameters_by_mapping_by_hand(tmp_path) -> None:  # type: ignor
 
 
 @pytest.mark.parametrize("method", [Method.IMPLICIT_EULER, Method.TRAPEZOIDAL])
-def test_batched_implicit_steps_against_the_recursion_by_hand(tmp_path,  # type: ignore[no-untyped-def]
+def test_batched_implicit_steps_against_the_recursion_by_hand(backends,  # type: ignore[no-untyped-def]
                                                               method: Method) -> None:
     h, n, V = 2e-4, 5, 1.0
     a = h / TAU
@@ -122,7 +124,7 @@ def test_batched_implicit_steps_against_the_recursion_by_hand(tmp_path,  # type:
     want = X0[:, 0].copy()
     for _ in range(n):
         want = g[0] * want + g[1] * V
-    for b in _backends(tmp_path):
+    for b in backends:
         got = b.step_batch(X0, [V], dt=h, nsteps=n, method=method)
         assert np.allclose(got[:, 0], want, rtol=1e-12, atol=1e-15), (type(b).__name__, got)
         assert X0[:, 0].tolist() == [0.0, 0.5, 2.0]            # the input batch is untouched
