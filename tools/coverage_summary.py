@@ -2,8 +2,8 @@
 
 ``make coverage`` writes ``out/coverage.json``; this prints, per package, the statements and
 branches covered and coverage.py's combined figure, then a Markdown table of the modules whose
-branch coverage is below ``--bar`` (90 %) with their missing lines and branches (the table of
-``docs/testing.md``).
+branch coverage is below ``--bar`` (90 %) with their missing branches (the table of
+``docs/testing.md``; the missing lines are in coverage.py's own report).
 
 Usage::
 
@@ -21,22 +21,6 @@ from pathlib import Path
 from typing import Any
 
 PACKAGES = ("bondgraph", "stages")
-
-
-def _ranges(lines: list[int]) -> str:
-    out: list[str] = []
-    start = prev = None
-    for n in sorted(lines):
-        if start is None:
-            start = prev = n
-        elif n == prev + 1:               # type: ignore[operator]
-            prev = n
-        else:
-            out.append(f"{start}" if start == prev else f"{start}-{prev}")
-            start = prev = n
-    if start is not None:
-        out.append(f"{start}" if start == prev else f"{start}-{prev}")
-    return ", ".join(out)
 
 
 def _pct(a: int, b: int) -> float:
@@ -59,8 +43,7 @@ def summary(report: dict[str, Any], bar: float) -> tuple[dict[str, dict[str, int
         if nb and _pct(cb, nb) < bar:
             missing = ", ".join(f"{a}->{'exit' if b < 0 else b}"
                                 for a, b in f.get("missing_branches", []))
-            rows.append((name, f"| `{name}` | {cb}/{nb} = {_pct(cb, nb):.1f} % | "
-                               f"{_ranges(f['missing_lines'])} | {missing} |"))
+            rows.append((name, f"| `{name}` | {cb}/{nb} = {_pct(cb, nb):.1f} % | {missing} |"))
     return totals, [r for _, r in rows]
 
 
@@ -85,8 +68,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| `{pkg}` | {cl} / {st} = {_pct(cl, st):.1f} % | {cb} / {br} = **{b:.1f} %** | "
               f"{_pct(cl + cb, st + br):.1f} % |")
     print(f"\nModules below {args.bar:g} % branch coverage:\n")
-    print("| module | branches | missing lines | missing branches |")
-    print("| --- | --- | --- | --- |")
+    print("| module | branches taken | missing branches (line -> line) |")
+    print("| --- | --- | --- |")
     print("\n".join(rows))
     return 1 if low else 0
 
