@@ -57,7 +57,7 @@ def test_supervisor_log_round_trip_and_its_held_voltage(tmp_path: Path) -> None:
                         mode=[0, 1, 2])
     assert log.n == 3 and log.dt == pytest.approx(1e-3) and log.duration == pytest.approx(2e-3)
     assert log.applied.tolist() == [0.0, 1.0, 2.0]
-    with pytest.raises(ValueError):                     # the arrays are read-only
+    with pytest.raises(ValueError, match="read-only"):  # the arrays are read-only (a value)
         log.voltage[0] = 5.0
     p = write_supervisor_log(tmp_path / "sup.csv", log, metadata={"stage": "bench 2"})
     back = read_supervisor_log(p)
