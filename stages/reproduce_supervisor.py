@@ -50,8 +50,9 @@ from .supervisor.base import EventKind
 from .supervisor.baseline import PaperBaseline, envelope_from_runs
 from .supervisor.loop import SupervisedRun, run_supervised
 
-__all__ = ["SupervisorRow", "SupervisorReport", "reproduce_supervisor", "AMPLITUDE", "K_STIFF",
-           "K_SOFT", "WALL_STIFFNESS", "BASELINE_FLOOR"]
+__all__ = ["SupervisorRow", "SupervisorReport", "reproduce_supervisor", "table3_numbers",
+           "stiff_error", "PAPER_TABLE3", "AMPLITUDE", "K_STIFF", "K_SOFT", "WALL_STIFFNESS",
+           "BASELINE_FLOOR"]
 
 AMPLITUDE = 0.34e-3            # [m]
 K_STIFF = 1e5                  # [V/m]
@@ -59,6 +60,10 @@ K_SOFT = 16.77 / 0.535e-3      # [V/m]
 WALL_STIFFNESS = 1e8           # [N/m]
 BASELINE_FLOOR = 2e-5          # [m]
 T_HIT = 3.3                    # [s]
+#: the paper's Table 3: detection delay [s], stiff max error [m] and peak voltage [V], soft max
+#: error [m] and peak voltage [V]
+PAPER_TABLE3 = {"delay": 0.095, "e_stiff": 0.051e-3, "v_stiff": 24.0, "e_soft": 0.535e-3,
+                "v_soft": 16.77}
 
 
 @dataclass(frozen=True)
@@ -95,6 +100,46 @@ def _ref(f: float) -> Callable[[float], float]:
 
 def _first(run: SupervisedRun, kind: EventKind, after: float) -> float:
     return next((e.t for e in run.events if e.kind is kind and e.t >= after), math.nan)
+
+
+def stiff_error(nominal: SupervisedRun, t_hit: float = T_HIT) -> float:
+    """Table 3's stiff error: the largest ``|reference - position|`` [m] of the nominal run from
+    1 s (after the start-up) to ``t_hit`` [s]."""
+    dt = float(nominal.t[1] - nominal.t[0])
+    return float(np.max(np.abs(nominal.error[int(round(1.0 / dt)):int(round(t_hit / dt))])))
+
+
+def table3_numbers(run: SupervisedRun, t_hit: float = T_HIT) -> dict[str, float]:
+    """Table 3's numbers of an obstructed, switched run (the wall appears at ``t_hit`` [s]).
+
+    Returns
+    -------
+    dict
+        ``delay`` (first detection after ``t_hit``) [s], ``switch`` (first mode switch after
+        ``t_hit``) [s], ``v_stiff`` (peak ``|V|`` from ``t_hit`` to the switch) [V], ``e_soft``
+        (largest ``|error|`` over the 1.5 s after the switch) [m], ``v_soft`` (peak ``|V|``
+        over that time, from 5 ticks after the switch) [V], ``force`` (peak contact force until
+        the switch) [N]; ``nan`` where there was no detection or switch.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0.0, 0.01, 1e-3)
+    >>> run = SupervisedRun(t, t * 0, t * 0, t * 0, t * 0, t * 0, t * 0, ("stiff",) * 10, ())
+    >>> table3_numbers(run, 0.005)["delay"]
+    nan
+    """
+    dt = float(run.t[1] - run.t[0])
+    k_hit = int(round(t_hit / dt))
+    t_sw = _first(run, EventKind.SWITCH, t_hit)
+    k_sw = int(round(t_sw / dt)) if math.isfinite(t_sw) else run.t.size - 1
+    k_end = k_sw + int(round(1.5 / dt))
+    return {"delay": _first(run, EventKind.DETECTION, t_hit) - t_hit,
+            "switch": t_sw - t_hit,
+            "v_stiff": float(np.max(np.abs(run.voltage[k_hit:k_sw + 1]))),
+            "e_soft": float(np.max(np.abs(run.error[k_sw:k_end]))),
+            "v_soft": float(np.max(np.abs(run.voltage[min(k_sw + 5, k_end - 1):k_end]))),
+            "force": float(np.max(run.contact[k_hit:k_sw + 1]))}
 
 
 def _detectors(p: StageParams, f: float, stiff: PDController, soft: PDController
@@ -136,18 +181,8 @@ def reproduce_supervisor(outdir: str | Path = "out/reproduce", params: StagePara
     runs8 = {name: run_supervised(params, _ref(0.5), 6.0, stiff=stiff, soft=soft,
                                   supervisor=sup, wall=wall8)
              for name, sup in (("baseline", base8), ("detector", det8))}
-    e_stiff = float(np.max(np.abs(nom8.error[1000:k_hit])))
-    res: dict[str, dict[str, float]] = {}
-    for name, run in runs8.items():
-        t_sw = _first(run, EventKind.SWITCH, T_HIT)
-        k_sw = int(round(t_sw / stiff.dt)) if math.isfinite(t_sw) else run.t.size - 1
-        k_end = k_sw + int(round(1.5 / stiff.dt))
-        res[name] = {"delay": _first(run, EventKind.DETECTION, T_HIT) - T_HIT,
-                     "switch": t_sw - T_HIT,
-                     "v_stiff": float(np.max(np.abs(run.voltage[k_hit:k_sw + 1]))),
-                     "e_soft": float(np.max(np.abs(run.error[k_sw:k_end]))),
-                     "v_soft": float(np.max(np.abs(run.voltage[k_sw + 5:k_end]))),
-                     "force": float(np.max(run.contact[k_hit:k_sw + 1]))}
+    e_stiff = stiff_error(nom8, T_HIT)
+    res = {name: table3_numbers(run, T_HIT) for name, run in runs8.items()}
     b, d = res["baseline"], res["detector"]
     rows += [
         SupervisorRow("8 / Table 3", "detection delay [s]", "0.095", f"{b['delay']:.3f}",

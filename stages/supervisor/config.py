@@ -45,7 +45,8 @@ _POSITIVE = {"dt": "s", "bandwidth": "rad/s", "sigma_lo": "N", "sigma_hi": "N", 
              "enc_jump": "counts", "stuck_ticks": "ticks", "stuck_volts": "V",
              "iso_ticks": "ticks", "clear_z": "sigma", "clear_ticks": "ticks",
              "freeze_z": "sigma", "rls_p0": "N^2", "soft_force": "N", "k_wall": "N/m",
-             "v_stop": "m/s", "arl0": "s", "rev_ticks": "ticks"}
+             "v_stop": "m/s", "arl0": "s", "rev_ticks": "ticks", "post_ticks": "ticks",
+             "post_share": "-", "prop_ticks": "ticks"}
 
 
 class SupervisorFileError(StageError, ValueError):
@@ -99,6 +100,15 @@ class SupervisorConfig:
         Re-isolation [ticks]: an obstruction or load verdict becomes a friction change after
         this many ticks of the carriage moving back against a disturbance that opposes that
         motion too (friction turns with the velocity; a wall or a load does not).
+    post_ticks, post_share : float
+        Re-isolation of a supply verdict without current sensing: after ``post_ticks`` ticks of
+        motion [ticks] the disturbance is fitted on the drive force ``G V`` and the twin's
+        friction shape (or a constant); when the drive explains less than ``post_share`` [-]
+        of it, the verdict becomes a friction (or load) change and the twin adapts.
+    prop_ticks : float
+        While a friction verdict holds, a direction of motion not yet driven since the verdict
+        takes the relative friction change adapted in the other one, until it has had this many
+        ticks of its own [ticks] (a friction change acts on the one bearing, both ways).
     settle_ticks : float
         Start-up hold-off [ticks]: the residual CUSUMs are held at zero while the observer
         converges from its first reading (the encoder tests run from the first tick).
@@ -138,6 +148,9 @@ class SupervisorConfig:
     arl0: float = 3.6e6
     settle_ticks: float = 500.0
     rev_ticks: float = 30.0
+    post_ticks: float = 400.0
+    post_share: float = 0.1
+    prop_ticks: float = 50.0
     classifier: Forests | None = field(default=None, compare=False)
     fitted: bool = False
     notes: Mapping[str, Any] = field(default_factory=dict, compare=False)
@@ -193,7 +206,8 @@ class SupervisorConfig:
             rls_lambda_fault=self.rls_lambda_fault, rls_p0=self.rls_p0,
             soft_force=self.soft_force, k_wall=self.k_wall, v_stop=self.v_stop,
             settle_ticks=float(self.settle_ticks), classifier=self.classifier,
-            rev_ticks=float(self.rev_ticks))
+            rev_ticks=float(self.rev_ticks), post_ticks=float(self.post_ticks),
+            post_share=float(self.post_share), prop_ticks=float(self.prop_ticks))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON data."""

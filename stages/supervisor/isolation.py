@@ -36,6 +36,7 @@ so a load that opposes the motion and is of the size of the friction reads as a 
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 __all__ = ["classify", "window_features", "FEATURES"]
@@ -88,7 +89,9 @@ def classify(ns: Any, cfg: Any, n: Any, s_v: Any, s_vv: Any, s_d: Any, s_dd: Any
 #: names of :func:`window_features` (the learned classifier's inputs), in order
 FEATURES = ("d_mean", "d_end", "d_mid", "d_rise", "drive_mean", "drive_end", "drive_mid",
             "drive_abs", "beta", "r2", "intercept", "travel_half", "travel", "v_end", "v_det",
-            "d_per_v", "frozen_share", "jump_max", "rho_i", "zi_mean")
+            "d_per_v", "frozen_share", "jump_max", "rho_i", "zi_mean",
+            "d_per_travel", "r2_travel", "beta0", "r2_beta0", "beta_half", "v_min",
+            "travel_ratio")
 
 
 def _clip(ns: Any, a: Any, lim: float) -> Any:
@@ -99,7 +102,7 @@ def window_features(ns: Any, cfg: Any, n: Any, s_v: Any, s_vv: Any, s_d: Any, s_
                     s_dv: Any, s_ri: Any, s_ii: Any, s_st: Any, s_av: Any, s_w: Any, s_ww: Any,
                     s_dw: Any, s_zi: Any, jmax: Any, dir0: Any, x_mid: Any, d_mid: Any,
                     g_mid: Any, x_det: Any, v_det: Any, drive: Any, xh: Any, dh: Any, vh: Any,
-                    has_i: bool) -> tuple[Any, ...]:
+                    has_i: bool, more: tuple[Any, ...]) -> tuple[Any, ...]:
     """The isolation window as :data:`FEATURES` (dimensionless, in the direction of motion at
     detection ``dir0``; forces over the twin's mean breakaway level, velocities in mm/s,
     travels in counts): what the learned classifier of :mod:`.learn` reads."""
@@ -116,10 +119,27 @@ def window_features(ns: Any, cfg: Any, n: Any, s_v: Any, s_vv: Any, s_d: Any, s_
     cpm = tw.counts_per_metre
     rho = s_ri / (s_ii + 1e-12) if has_i else 0.0 * dh
     zi = s_zi / nn if has_i else 0.0 * dh
+    s_x, s_xx, s_dx, s_v2, s_vv2, s_d2, s_dv2, v_min = more
+    # d against the travel since detection (counts): a wall's stiffness, and how well it fits
+    mx = s_x / nn
+    var_x = ns.maximum(s_xx / nn - mx * mx, 0.0)
+    cdx = s_dx / nn - md * mx
+    kx = cdx / (var_x + 1e-9)
+    # d through the origin on G V: a supply sag scales the drive (d = (1 - Vs/24) G V)
+    b0 = s_dv / (s_vv + 1e-9)
+    r20 = 1.0 - (s_dd - 2.0 * b0 * s_dv + b0 * b0 * s_vv) / (s_dd + 1e-9)
+    # the second half-window's slope of d on G V
+    n2 = ns.maximum(nn - math.floor(cfg.iso_ticks / 2), 1.0)
+    m2v, m2d = s_v2 / n2, s_d2 / n2
+    b2 = (s_dv2 / n2 - m2d * m2v) / (ns.maximum(s_vv2 / n2 - m2v * m2v, 0.0) + 1e-9)
+    first = ns.maximum((x_mid - x_det) * dir0 * cpm, 1.0)
     return (md * dir0 / fs, dh * dir0 / fs, d_mid * dir0 / fs, (dh - d_mid) * dir0 / fs,
             mv * dir0 / fs, drive * dir0 / fs, g_mid * dir0 / fs, s_av / nn / fs,
             _clip(ns, beta, 10.0), r2, (md - beta * mv) * dir0 / fs,
             _clip(ns, (xh - x_mid) * dir0 * cpm, 1e5), _clip(ns, (xh - x_det) * dir0 * cpm, 1e5),
             vh * dir0 * 1e3, v_det * dir0 * 1e3,
             _clip(ns, (s_dw / nn - md * mw) / (var_w + 1e-12) * 1e-3 / fs, 1e3),
-            s_st / nn, ns.minimum(jmax, 1e3), _clip(ns, rho, 10.0), _clip(ns, zi, 1e3))
+            s_st / nn, ns.minimum(jmax, 1e3), _clip(ns, rho, 10.0), _clip(ns, zi, 1e3),
+            _clip(ns, kx * dir0 * 1e3 / fs, 1e3), cdx * cdx / (var_x * var_d + 1e-9),
+            _clip(ns, b0, 10.0), ns.maximum(r20, -1.0), _clip(ns, b2, 10.0), v_min * 1e3,
+            _clip(ns, (xh - x_mid) * dir0 * cpm / first, 100.0))

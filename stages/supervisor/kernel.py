@@ -155,6 +155,10 @@ class KConfig:
     settle_ticks: float = 0.0  # start-up hold-off: no residual detection before this tick
     classifier: Any = None     # a learned classifier (``.learn.Forests``) or None: the table
     rev_ticks: float = 30.0    # re-isolation: ticks of friction-like evidence after a reversal
+    post_ticks: float = 400.0  # re-isolation of a supply verdict: moving ticks of evidence
+    post_share: float = 0.1    # ... largest share of d that the drive may explain for friction
+    prop_ticks: float = 50.0   # friction verdict: own ticks after which a direction stops
+                               # taking the other's relative change
 
 
 class KState(NamedTuple):
@@ -212,6 +216,28 @@ class KState(NamedTuple):
     v_frz: Any = 0.0   # applied voltage when the counts last changed [V]
     n_tick: Any = 0.0  # ticks since init (the start-up hold-off)
     n_rev: Any = 0.0   # ticks moving back with the disturbance opposing that motion too
+    s_x: Any = 0.0     # window: sums of the travel since detection [counts], its square, times d
+    s_xx: Any = 0.0
+    s_dx: Any = 0.0
+    s_v2: Any = 0.0    # window, second half: sums of G V, its square, d, d times G V
+    s_vv2: Any = 0.0
+    s_d2: Any = 0.0
+    s_dv2: Any = 0.0
+    v_min: Any = 0.0   # window: least velocity in the direction of motion at detection [m/s]
+    q_n: Any = 0.0     # after a supply verdict (no current), moving ticks: sums of G V, the
+    q_g: Any = 0.0     # twin's friction shape f, d, their products and squares, |G V|, |d|
+    q_f: Any = 0.0
+    q_d: Any = 0.0
+    q_gg: Any = 0.0
+    q_gf: Any = 0.0
+    q_ff: Any = 0.0
+    q_gd: Any = 0.0
+    q_fd: Any = 0.0
+    q_dd: Any = 0.0
+    q_ag: Any = 0.0
+    q_ad: Any = 0.0
+    m_p: Any = 0.0     # moving ticks adapted in each direction since a friction verdict
+    m_n: Any = 0.0
 
 
 def initial_state(cfg: KConfig, x0: Any, c0: Any, zeros: Any) -> KState:
@@ -221,7 +247,8 @@ def initial_state(cfg: KConfig, x0: Any, c0: Any, zeros: Any) -> KState:
     p0 = cfg.rls_p0
     return KState(x0 + z, z, z, z, z, z, z, p0 + z, z, p0 * 1e-6 + z, p0 + z, z, p0 * 1e-6 + z,
                   z, z, z, z, c0 + z, c0 + z, z, z, z, -1.0 + z, z, z, z, z, z, z, z, z, z,
-                  1.0 + z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, x0 + z, z, z, z)
+                  1.0 + z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, x0 + z, z, z, z,
+                  z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z, z)
 
 
 def _rls(ns: Any, on: Any, phi1: Any, phi2: Any, err: Any, a: Any, b: Any, p11: Any, p12: Any,
@@ -338,6 +365,18 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     jm = ns.where(use, ns.abs(ddc) / cfg.enc_jump, 0.0)
     jmax = ns.where(new, jm, ns.where(pending, ns.maximum(S.jmax, jm), S.jmax))
     x_det = ns.where(new, xh, S.x_det)
+    # the disturbance against the travel (a wall's force grows with the travel into it)
+    xr = (xh - x_det) * cpm
+    s_x = ns.where(keep, S.s_x, 0.0) + w * xr
+    s_xx = ns.where(keep, S.s_xx, 0.0) + w * xr * xr
+    s_dx = ns.where(keep, S.s_dx, 0.0) + w * dh * xr
+    # the second half-window's regression of d on G V (past the observer's own rise)
+    w2 = w * ns.where(n_iso > math.floor(cfg.iso_ticks / 2), 1.0, 0.0)
+    s_v2 = ns.where(keep, S.s_v2, 0.0) + w2 * drive
+    s_vv2 = ns.where(keep, S.s_vv2, 0.0) + w2 * drive * drive
+    s_d2 = ns.where(keep, S.s_d2, 0.0) + w2 * dh
+    s_dv2 = ns.where(keep, S.s_dv2, 0.0) + w2 * dh * drive
+    v_min = ns.where(new, vh * dir0, ns.where(pending, ns.minimum(S.v_min, vh * dir0), S.v_min))
     v_det = ns.where(new, S.vh, S.v_det)
     # a jump or a non-finite reading decides at once; frozen counts while the drive changes
     # are also what a dead bridge direction does (the carriage stops), so with a learned
@@ -357,7 +396,8 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
         if cfg.classifier is not None:
             feats = window_features(ns, cfg, n_iso, s_v, s_vv, s_d, s_dd, s_dv, s_ri, s_ii,
                                     s_st, s_av, s_w, s_ww, s_dw, s_zi, jmax, dir0, x_mid, d_mid,
-                                    g_mid, x_det, v_det, drive, xh, dh, vh, has_i)
+                                    g_mid, x_det, v_det, drive, xh, dh, vh, has_i,
+                                    (s_x, s_xx, s_dx, s_v2, s_vv2, s_d2, s_dv2, v_min))
             learned = cfg.classifier.predict(ns, feats, decide, has_i, S.t_det, cls)
             cls = ns.where(ns.lor(enc > 0.0, ns.lnot(ok)), cls, learned)
     else:
@@ -398,6 +438,40 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     n_rev = ns.where(back, S.n_rev + 1.0, 0.0)
     refric = n_rev >= cfg.rev_ticks
     fault = ns.where(refric, 3.0, fault)
+    # re-isolation of a supply verdict (no current): a sagging supply scales the drive, d = beta
+    # G V; a friction change follows the friction law's shape f (it turns with the velocity),
+    # a load is constant. Over post_ticks moving ticks d is fitted on [G V, f] and on [G V, 1]
+    # (the better of the two), and again after twice and three times as many (the trajectory
+    # varies the drive more); when the drive explains less than post_share of d, the verdict
+    # becomes friction (or load): the twin adapts. (With current sensing the electrical residual
+    # names a supply sag at once.)
+    q = (S.q_n, S.q_g, S.q_f, S.q_d, S.q_gg, S.q_gf, S.q_ff, S.q_gd, S.q_fd, S.q_dd, S.q_ag,
+         S.q_ad)
+    if not has_i and ns.any(fault == 5.0):
+        fsh = phi_p * (tw.Fc_pos + tw.dS_pos * ep) + phi_n * (tw.Fc_neg + tw.dS_neg * en)
+        sup = fault == 5.0
+        mv = ns.where(ns.land(sup, ns.abs(vh) > cfg.v_stop), 1.0, 0.0)
+        terms = (1.0, drive, fsh, dh, drive * drive, drive * fsh, fsh * fsh, drive * dh,
+                 fsh * dh, dh * dh, ns.abs(drive), ns.abs(dh))
+        q = tuple(ns.where(sup, a + mv * b, 0.0) for a, b in zip(q, terms))
+        qn, qg, qf, qd, qgg, qgf, qff, qgd, qfd, qdd, qag, qad = q
+        det_f = qgg * qff - qgf * qgf + 1e-9
+        a_f = (qff * qgd - qgf * qfd) / det_f
+        b_f = (qgg * qfd - qgf * qgd) / det_f
+        det_l = qgg * qn - qg * qg + 1e-9
+        a_l = (qn * qgd - qg * qd) / det_l
+        b_l = (qgg * qd - qg * qgd) / det_l
+        sse_f = qdd - a_f * qgd - b_f * qfd
+        sse_l = qdd - a_l * qgd - b_l * qd
+        fric = sse_f <= sse_l
+        share = ns.where(fric, a_f, a_l) * qag / (qad + 1e-9)
+        checks = ns.lor(ns.lor(qn == cfg.post_ticks, qn == 2.0 * cfg.post_ticks),
+                        qn == 3.0 * cfg.post_ticks)
+        now = ns.land(ns.land(sup, checks), mv > 0.0)
+        resup = ns.land(now, share < cfg.post_share)
+        fault = ns.where(resup, ns.where(fric, 3.0, 2.0), fault)
+    else:
+        q = tuple(0.0 * a for a in q)
     rearm = ns.lor(clear, new)
     gp = ns.where(rearm, 0.0, gp)
     gn = ns.where(rearm, 0.0, gn)
@@ -426,6 +500,17 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
     an, bn, p11n, p12n, p22n = _rls(ns, on_n, phi_n, vh * wn, dh, S.an, S.bn, S.p11n, S.p12n,
                                     S.p22n, lam, cfg.rls_p0) if ns.any(on_n) else (
         S.an, S.bn, S.p11n, S.p12n, S.p22n)
+    # a friction change scales the friction of both directions (lubrication, temperature, wear
+    # act on the one bearing), so while a friction verdict holds, the direction not yet driven
+    # since the verdict takes the relative change of the one that is (until it has
+    # prop_ticks of its own data); a load or a wall is not propagated
+    fric_now = fault == 3.0
+    m_p = ns.where(fric_now, ns.where(S.fault == 3.0, S.m_p, 0.0) + ns.where(on_p, 1.0, 0.0), 0.0)
+    m_n = ns.where(fric_now, ns.where(S.fault == 3.0, S.m_n, 0.0) + ns.where(on_n, 1.0, 0.0), 0.0)
+    lev_p = tw.Fc_pos + tw.dS_pos
+    lev_n = tw.Fc_neg + tw.dS_neg
+    an = ns.where(ns.land(ns.land(fric_now, on_p), m_n < cfg.prop_ticks), ap * lev_n / lev_p, an)
+    ap = ns.where(ns.land(ns.land(fric_now, on_n), m_p < cfg.prop_ticks), an * lev_p / lev_n, ap)
     # the adapted share leaves the disturbance estimate (d is what the twin does not explain)
     dh = dh - (phi_p * (ap - S.ap) + vh * wp * (bp - S.bp)
                + phi_n * (an - S.an) + vh * wn * (bn - S.bn))
@@ -433,4 +518,5 @@ def tick(ns: Any, cfg: KConfig, S: KState, t: Any, c: Any, V: Any, i: Any, has_i
                   gin, cc, S.c1, stuck, fault, mode, t_det, n_iso, enc, s_v, s_vv, s_d, s_dd,
                   s_dv, s_ri, s_ii, dir0, x_mid, d_mid, g_mid, n_clear, z, zi,
                   S.n_det + ns.where(new, 1.0, 0.0), s_st, s_av, s_w, s_ww, s_dw, s_zi, jmax,
-                  x_det, v_det, v_frz, S.n_tick + 1.0, n_rev)
+                  x_det, v_det, v_frz, S.n_tick + 1.0, n_rev, s_x, s_xx, s_dx, s_v2, s_vv2,
+                  s_d2, s_dv2, v_min, *q, m_p, m_n)

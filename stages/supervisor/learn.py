@@ -271,6 +271,7 @@ def training_set(units: int = 3, runs: int = 6, *, duration: float = 2.5, seed: 
     from .batch import BatchSupervisor
     from .batchsim import _plant, simulate_batch
     from .benchmark import ABRUPT, CATALOGUE, EXPECTED, draw_unit, fault_specs, fit_units
+    from .isolation import FEATURES
     from .kernel import FAULT_CODES
     from .parallel import fork_map
     rng = np.random.default_rng(seed)
@@ -293,7 +294,7 @@ def training_set(units: int = 3, runs: int = 6, *, duration: float = 2.5, seed: 
                        progress=lambda k: prog(k * len(faults)))
         rows = np.concatenate(rec.rows) if rec.rows else np.zeros(0, int)
         td = np.concatenate(rec.t_det) if rec.t_det else np.zeros(0)
-        X = np.concatenate(rec.X) if rec.X else np.zeros((0, 20))
+        X = np.concatenate(rec.X) if rec.X else np.zeros((0, len(FEATURES)))
         seen: set[int] = set()
         xs, ys = [], []
         for j in np.argsort(td, kind="stable"):
