@@ -144,6 +144,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     hard = [v for k, v in table.items() if k.startswith("wall_hard")]
     missed_ml = sum(v["missed"] for k, v in table.items()
                     if k.split("[")[0] in ABRUPT and "[0]" not in k)
+    missed_runs = [f"{r.kind}[{r.size_index}]{'+i' if r.current else ''}: peak contact "
+                   f"{r.peak_force[i]:.0f} N" for r in merged
+                   if r.kind in ABRUPT and r.size_index > 0
+                   for i, k in enumerate(r.klass) if k != NO_EFFECT and not np.isfinite(r.delay[i])]
     all_adapt = [a for v in adapt.values() for a in v]
     all_w = [a for v in adapt_w.values() for a in v]
     summary = {
@@ -154,6 +158,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "nominal hours / false alarms with current": list(by_sense[True]),
         "early alarms in fault runs": int(sum(v["early"] for v in table.values())),
         "missed medium/large abrupt faults": missed_ml,
+        "missed medium/large abrupt runs (peak contact force of walls)": missed_runs,
         "isolation correct 100 ms after detection (abrupt, mean of cells)": float(np.mean(iso)),
         "isolation correct 100 ms after detection (abrupt, all runs)":
             float(sum(a * n for a, n in iso_runs) / max(1, sum(n for _, n in iso_runs))),

@@ -140,7 +140,7 @@ class SupervisorConfig:
     clear_ticks: float = 200.0
     freeze_z: float = 2.5
     rls_lambda: float = 0.9995
-    rls_lambda_fault: float = 0.995
+    rls_lambda_fault: float = 0.99
     rls_p0: float = 1e4
     soft_force: float = 1500.0
     k_wall: float = 1.5e6
