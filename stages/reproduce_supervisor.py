@@ -134,12 +134,16 @@ def table3_numbers(run: SupervisedRun, t_hit: float = T_HIT) -> dict[str, float]
     t_sw = _first(run, EventKind.SWITCH, t_hit)
     k_sw = int(round(t_sw / dt)) if math.isfinite(t_sw) else run.t.size - 1
     k_end = k_sw + int(round(1.5 / dt))
+
+    def peak(a: np.ndarray) -> float:
+        return float(np.max(np.abs(a))) if a.size else math.nan
+
     return {"delay": _first(run, EventKind.DETECTION, t_hit) - t_hit,
             "switch": t_sw - t_hit,
-            "v_stiff": float(np.max(np.abs(run.voltage[k_hit:k_sw + 1]))),
-            "e_soft": float(np.max(np.abs(run.error[k_sw:k_end]))),
-            "v_soft": float(np.max(np.abs(run.voltage[min(k_sw + 5, k_end - 1):k_end]))),
-            "force": float(np.max(run.contact[k_hit:k_sw + 1]))}
+            "v_stiff": peak(run.voltage[k_hit:k_sw + 1]),
+            "e_soft": peak(run.error[k_sw:k_end]),
+            "v_soft": peak(run.voltage[k_sw + 5:k_end]),
+            "force": peak(run.contact[k_hit:k_sw + 1])}
 
 
 def _detectors(p: StageParams, f: float, stiff: PDController, soft: PDController

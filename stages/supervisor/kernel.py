@@ -26,8 +26,12 @@ What happens in one tick (every symbol of the state is a field of :class:`KState
    ``clear_ticks``);
 5. an obstruction or load verdict becomes ``friction`` when the disturbance, which opposed the
    motion at detection, also opposes the motion once the carriage moves back (``rev_ticks``);
+   without current sensing a supply verdict becomes ``friction`` (or ``load``) when, over
+   ``post_ticks`` ticks of motion after it, the drive force ``G V`` explains less than
+   ``post_share`` of the disturbance (a sag scales the drive; friction follows its law);
 6. the friction offsets are adapted by recursive least squares when no abrupt fault is active
-   (or after the fault was isolated as a friction or load change).
+   (or after the fault was isolated as a friction or load change); under a friction verdict the
+   direction not yet driven takes the relative change of the other (``prop_ticks``).
 """
 
 from __future__ import annotations
