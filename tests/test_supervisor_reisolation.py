@@ -74,3 +74,15 @@ def test_a_misread_supply_verdict_lets_go_of_a_friction_change_but_not_of_a_sag(
     # ... and the twin adapted to it: the friction offsets approach 0.5 of the levels
     assert math.isclose(ex["ap"][1, -1], 0.5 * LEVEL_P, rel_tol=0.25) or math.isclose(
         ex["an"][1, -1], 0.5 * LEVEL_N, rel_tol=0.25)
+
+
+def test_a_supervisor_file_of_the_20_feature_version_asks_for_a_refit() -> None:
+    import pytest
+
+    from stages.supervisor.learn import LearnError, shipped_forests
+    forests = shipped_forests()
+    assert forests is not None
+    d = CFG.replace(classifier=forests).to_dict()
+    d["classifier"]["features"] = d["classifier"]["features"][:20]     # the earlier version's
+    with pytest.raises(LearnError, match="earlier version.*stage-twin supervisor fit"):
+        SupervisorConfig.from_dict(d, "old.json")

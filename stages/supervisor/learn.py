@@ -188,8 +188,9 @@ class Forests:
                              "'python -m stages.supervisor.learn'")
         if tuple(d.get("features", ())) != FEATURES:
             raise LearnError(f"{where}: the classifier was trained on other features than "
-                             f"{', '.join(FEATURES)}; retrain with 'python -m "
-                             "stages.supervisor.learn'")
+                             f"{', '.join(FEATURES)} (a file of an earlier version); refit the "
+                             "supervisor with 'stage-twin supervisor fit' (it copies the shipped "
+                             "forests) or retrain with 'python -m stages.supervisor.learn'")
         return cls(Forest.from_dict(d.get("no_current", {}), where + " (no current)"),
                    Forest.from_dict(d.get("current", {}), where + " (current)"), FEATURES,
                    d.get("notes"))
