@@ -105,7 +105,10 @@ def window_features(ns: Any, cfg: Any, n: Any, s_v: Any, s_vv: Any, s_d: Any, s_
                     has_i: bool, more: tuple[Any, ...]) -> tuple[Any, ...]:
     """The isolation window as :data:`FEATURES` (dimensionless, in the direction of motion at
     detection ``dir0``; forces over the twin's mean breakaway level, velocities in mm/s,
-    travels in counts): what the learned classifier of :mod:`.learn` reads."""
+    travels in counts): what the learned classifier of :mod:`.learn` reads. ``more`` holds the
+    window sums of the last seven features: the travel since detection [counts], its square
+    and its product with ``d``; over the second half-window ``G V``, its square, ``d`` and
+    ``d G V``; and the least velocity in the direction of motion [m/s]."""
     tw = cfg.twin
     fs = 0.25 * (tw.Fc_pos + tw.dS_pos + tw.Fc_neg + tw.dS_neg)
     nn = ns.maximum(n, 1.0)
