@@ -399,3 +399,42 @@ def test_switch_errors_with_their_messages() -> None:
             "ModeSwitch: no controller for mode 'bogus'; modes: stiff, soft (add one, e.g. "
             "Mode.SOFT: PDController.soft())")):
         sw.controller("bogus")  # type: ignore[arg-type]
+
+
+def test_feedforward_hands_over_and_resumes_by_hand() -> None:
+    """handover: the previous error, the previous reference, the last voltage in the line and
+    the line; resume: the error and reference continue, the acceleration estimate restarts (no
+    second reference), the line is carried over and padded with the most recent voltage."""
+    from stages.control import Handover
+    ff2 = _ff(delay_samples=2)
+    _, s = _run(ff2, XS, RS)
+    assert ff2.handover(s) == Handover(3.0, 4.0, 9.0, (4.0, 9.0))
+    assert _ff().handover(FeedforwardState(1.0, 2.0, 3.0, ())) == Handover(1.0, 2.0, 0.0, ())
+    got = ff2.resume(Handover(0.5, 1.5, 7.0, (3.0,)))
+    assert got == FeedforwardState(0.5, 1.5, None, (3.0, 3.0))
+    assert _ff(delay_samples=1).resume(Handover(None, None, 7.0, ())) == \
+        FeedforwardState(None, None, None, (7.0,))
+    # resumed: the derivative continues on the handed-over error, v_r on the reference
+    ff0 = _ff()
+    u, s = ff0.step(ff0.resume(Handover(1.0, 1.0, 0.0, ())), 0.0, mx(0.5), 2.0)
+    assert u == 2.0 * 1.5 + 0.5 * 0.5 / 0.5 + 0.25 * 2.0      # a_r = 0: no second reference
+    assert s == FeedforwardState(1.5, 2.0, 1.0, ())
+
+
+def test_switch_requests_keep_the_schedule_position() -> None:
+    """A switch requested (or a stop cleared) after a scheduled switch has passed does not
+    replay that switch at the next tick."""
+    sw = ModeSwitch.of({Mode.STIFF: OpenLoop(1.0), Mode.SOFT: OpenLoop(-2.0)},
+                       schedule=((1.0, Mode.SOFT),))
+    assert type(sw.init().last) is float
+    _, s = sw.step(sw.init(), 1.0, mx(0.0), 0.0)
+    assert (s.mode, s.next_event) == (Mode.SOFT, 1)
+    s = sw.request(s, Mode.STIFF)
+    assert s.next_event == 1
+    u, s = sw.step(s, 2.0, mx(0.0), 0.0)
+    assert (u, s.mode) == (1.0, Mode.STIFF)
+    s = sw.request(s, Mode.STOP)
+    assert s == SwitchState(Mode.STOP, None, 0.0, 1)
+    s = sw.clear_stop(s)
+    u, s = sw.step(s, 3.0, mx(0.0), 0.0)
+    assert (u, s.mode, s.next_event) == (1.0, Mode.STIFF, 1)

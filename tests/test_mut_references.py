@@ -190,3 +190,17 @@ def test_the_move_ends_exactly_on_its_target(d: float, vmax: float, amax: float,
         assert r(t) == start + d, t
         assert r.acceleration(t) == 0.0
         assert r.velocity(t) == pytest.approx(0.0, abs=1e-15)    # (v_peak - a t_acc rounds)
+
+
+def test_the_sine_with_a_phase_from_its_start_time_on() -> None:
+    """With phase phi the sine's velocity and acceleration are on from t0 inclusive:
+    at t0, v = A w cos(phi) and a = -A w^2 sin(phi); a quarter period later a = -A w^2
+    cos(phi) (sin(pi/2 + phi))."""
+    A, f, phi, t0 = 2.0, 0.25, 0.5, 1.0
+    s = Sine(amplitude=A, frequency=f, phase=phi, t0=t0)
+    w = 2 * math.pi * f
+    assert s(0.0) == A * math.sin(phi)
+    assert s.velocity(t0) == pytest.approx(A * w * math.cos(phi), rel=1e-15)
+    assert s.acceleration(t0) == pytest.approx(-A * w * w * math.sin(phi), rel=1e-15)
+    assert s.acceleration(t0 + 1.0) == pytest.approx(-A * w * w * math.cos(phi), rel=1e-14)
+    assert s(t0 + 1.0) == pytest.approx(A * math.cos(phi), rel=1e-15)
