@@ -164,11 +164,10 @@ def test_unknown_symbols_and_functions_are_errors_naming_the_system_and_the_part
     d = sympy.Dummy("u")
     assert CPrinter({d: "u[0]"}).doprint(d + 1) == "u[0] + 1"
     assert CPrinter({}).doprint(f(x)) == "__unsupported__"
-    with pytest.raises(CodegenError, match=_full(
-            "system 'sys': cannot print the rhs as C (ValueError: All Piecewise expressions "
-            "must contain an (expr, True) statement to be used as a default condition. Without "
-            "one, the generated expression may not evaluate to anything under some condition.); "
-            "use functions with a C99 equivalent (exp, sin, tanh, Abs, sign, Heaviside, "
-            "Piecewise, ...)")):
+    tail = ("); use functions with a C99 equivalent (exp, sin, tanh, Abs, sign, Heaviside, "
+            "Piecewise, ...)")
+    with pytest.raises(CodegenError, match="^" + re.escape(
+            "system 'sys': cannot print the rhs as C (ValueError: ") + ".+" + re.escape(tail)
+            + "$"):   # (sympy's own message in the middle)
         body([sympy.Piecewise((x, x > 0))], "out", NAMES, "rhs", "sys", False)
     check(CPrinter(NAMES), "rhs", "sys")                      # nothing met: no error
