@@ -85,13 +85,14 @@ class _ElastoGap(Component):
         return (("flange_a", self.DOMAIN), ("flange_b", self.DOMAIN))
 
     def check(self) -> None:
-        check_value(self, "c", self.c, self.stiffness_unit, positive=True)
-        check_value(self, "d", self.d, self.DAMP_UNIT, nonnegative=True)
-        check_value(self, f"{self.POS}_rel0", self.s_rel0, self.POS_UNIT)
+        # the exponent first: the stiffness unit of the messages below is formatted with it
         if not (isinstance(self.n, (int, float)) and not isinstance(self.n, bool)
                 and math.isfinite(self.n) and self.n >= 1):
             raise ParameterError(f"{type(self).__name__} {self.name!r}: the exponent n must be "
                                  f"a number >= 1 (1: linear contact, 1.5: Hertz), got {self.n!r}")
+        check_value(self, "c", self.c, self.stiffness_unit, positive=True)
+        check_value(self, "d", self.d, self.DAMP_UNIT, nonnegative=True)
+        check_value(self, f"{self.POS}_rel0", self.s_rel0, self.POS_UNIT)
         if not (isinstance(self.s_rel_start, (int, float)) and math.isfinite(self.s_rel_start)):
             raise ParameterError(f"{type(self).__name__} {self.name!r}: {self.POS}_rel_start "
                                  f"must be a finite number [{self.POS_UNIT}], got "

@@ -1,0 +1,273 @@
+"""Gear, lead screws, motor and end stops where the nominal tests do not look (the survivors of
+the mutation run of ``bondgraph/components/``): the direction-dependent lead screw driven and
+back-driven (by lead and by radius and lead angle), the thread efficiencies over the whole
+range of lead and flank angles, the self-locking flags for numbers, parameters and symbols,
+and every construction error with its whole message (component, name, parameter, unit)."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import pytest
+import sympy
+
+from bondgraph import Input, ParameterError, simulate
+from bondgraph.components import (DCMotor, EMF, IdealGear, LeadScrew, LossyGear, Model,
+                                  RotationalElastoGap, RotationalHardStop,
+                                  TranslationalElastoGap, TranslationalHardStop)
+from bondgraph.components import rotational as rot
+from bondgraph.components import translational as tr
+from bondgraph.components.friction import FrictionRealisation
+from bondgraph.components.leadscrew import LossyLeadScrew, thread_efficiencies
+from bondgraph.friction import FrictionLaw
+from bondgraph.symbols import Parameter
+
+
+def _full(text: str) -> str:
+    return "^" + re.escape(text) + "$"
+
+
+# ------------------------------------------------------- the lossy lead screw, both directions
+J, ED, EB = 2e-4, 0.7, 0.4
+
+
+def screw_model(**geometry: float):  # type: ignore[no-untyped-def]
+    """torque tau -> inertia J -> lossy lead screw -> (massless) nut with force F."""
+    m = Model("screw")
+    src = m.add(rot.TorqueSource("src", tau=Input("tau")))
+    ia = m.add(rot.Inertia("ia", J=J))
+    screw = m.add(LossyLeadScrew("screw", eta_drive=ED, eta_back=EB, **geometry))
+    load = m.add(tr.ForceSource("load", f=Input("F")))
+    m.connect(src.flange, ia.flange, screw.shaft)
+    m.connect(screw.nut, load.flange)
+    return m.compile()
+
+
+@pytest.fixture(scope="module")
+def by_lead():  # type: ignore[no-untyped-def]
+    return screw_model(lead=2e-3)
+
+
+def mean_acceleration(system, tau: float, F: float, **params: float) -> float:  # type: ignore[no-untyped-def]
+    """dw/dt from 0.1 s to 0.2 s: after the first microseconds, in which the regularised
+    direction switch (power_reg = 1 uW) still moves from driving to back-driven."""
+    res = simulate(system, (0.0, 0.2), inputs={"tau": tau, "F": F}, t_eval=[0.1, 0.2],
+                   rtol=1e-10, atol=1e-12, params=params)
+    w = res["ia.w"]
+    return float(w[-1] - w[0]) / 0.1
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_lead_screw_driven_from_the_shaft_needs_p_F_over_eta_drive(by_lead, sign: float) -> None:  # type: ignore[no-untyped-def]
+    """J dw/dt = tau - p F_load / eta_drive, p = lead / (2 pi), both senses of rotation."""
+    p = 2e-3 / (2 * math.pi)
+    tau, load = 0.02, 20.0
+    a = mean_acceleration(by_lead, sign * tau, -sign * load)
+    assert a == pytest.approx(sign * (tau - p * load / ED) / J, rel=1e-7)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_lead_screw_back_driven_from_the_nut_delivers_eta_back(by_lead, sign: float) -> None:  # type: ignore[no-untyped-def]
+    """J dw/dt = eta_back p F: the nut force drives the shaft, losing 1 - eta_back."""
+    p = 2e-3 / (2 * math.pi)
+    a = mean_acceleration(by_lead, 0.0, sign * 30.0)
+    assert a == pytest.approx(sign * EB * p * 30.0 / J, rel=1e-7)
+    a2 = mean_acceleration(by_lead, 0.0, sign * 30.0, **{"screw.eta_back": 0.25})
+    assert a2 == pytest.approx(sign * 0.25 * p * 30.0 / J, rel=1e-7)
+
+
+def test_lead_screw_by_radius_and_lead_angle() -> None:
+    """p = r_s tan(lam) (the paper's Eq. 3): r_s = 4 mm, lam = 0.08 rad."""
+    s = screw_model(r_s=4e-3, lead_angle=0.08)
+    assert [n for n in s.parameter_names if n.startswith("screw.")] == [
+        "screw.r_s", "screw.lead_angle", "screw.eta_drive", "screw.eta_back", "screw.power_reg"]
+    p = 4e-3 * math.tan(0.08)
+    a = mean_acceleration(s, 0.02, -20.0)
+    assert a == pytest.approx((0.02 - p * 20.0 / ED) / J, rel=1e-7)
+    a = mean_acceleration(s, 0.0, 30.0, **{"screw.lead_angle": 0.1})
+    assert a == pytest.approx(EB * 4e-3 * math.tan(0.1) * 30.0 / J, rel=1e-7)
+
+
+def test_thread_efficiencies_over_the_whole_range_of_angles() -> None:
+    """Steep leads (up to pi/2) and flank half-angles up to pi/2 are valid; pi/2 itself and
+    beyond are not."""
+    for lam, mu, alpha in ((1.2, 0.05, math.radians(15.0)), (0.3, 0.1, 1.2), (1.5, 0.0, 0.0)):
+        rho = math.atan(mu / math.cos(alpha))
+        d, b = thread_efficiencies(lam, mu, alpha)
+        assert d == pytest.approx(math.tan(lam) / math.tan(lam + rho), rel=1e-12)
+        assert b == pytest.approx(math.tan(lam - rho) / math.tan(lam), rel=1e-12)
+    for alpha in (math.pi / 2, 2.0):
+        with pytest.raises(ParameterError, match=_full(
+                f"thread_efficiencies: thread_half_angle must be in [0, pi/2) [rad], got "
+                f"{alpha!r}")):
+            thread_efficiencies(0.3, 0.1, alpha)
+    with pytest.raises(ParameterError, match=_full(
+            "thread_efficiencies: lead_angle must be in (0, pi/2) [rad], got 'x'")):
+        thread_efficiencies("x", 0.1)  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match=_full(
+            "thread_efficiencies: mu must be >= 0 [-], got nan")):
+        thread_efficiencies(0.3, math.nan)
+
+
+def test_self_locking_flags_for_numbers_parameters_and_symbols() -> None:
+    eb = sympy.Symbol("eb")
+    for value, locking in ((0.0, True), (-0.2, True), (0.3, False),
+                           (Parameter("e", 0.0), True), (Parameter("e", 0.5), False),
+                           (eb, False)):
+        assert LossyLeadScrew("s", lead=2e-3, eta_back=value).self_locking is locking
+        assert LossyGear("g", ratio=2.0, eta_ba=value).self_locking is locking
+    # a symbolic efficiency is checked only once it has a value
+    assert LossyLeadScrew("s", lead=2e-3, eta_drive=sympy.Symbol("ed")).eta_drive == \
+        sympy.Symbol("ed")
+
+
+# ----------------------------------------------------------------- construction errors, whole
+# (factory, owner text, role, unit, constraint: "positive", "nonnegative" or None)
+ROLES = [
+    (lambda **k: LossyLeadScrew("s", **{"lead": 2e-3, **k}), "LossyLeadScrew 's'", "lead", "m",
+     "positive"),
+    (lambda **k: LossyLeadScrew("s", **{"r_s": 4e-3, "lead_angle": 0.1, **k}),
+     "LossyLeadScrew 's'", "r_s", "m", "positive"),
+    (lambda **k: LossyLeadScrew("s", **{"r_s": 4e-3, "lead_angle": 0.1, **k}),
+     "LossyLeadScrew 's'", "lead_angle", "rad", "positive"),
+    (lambda **k: LossyLeadScrew("s", **{"lead": 2e-3, **k}), "LossyLeadScrew 's'", "eta_drive",
+     "1", "positive"),
+    (lambda **k: LossyLeadScrew("s", **{"lead": 2e-3, **k}), "LossyLeadScrew 's'", "eta_back",
+     "1", None),
+    (lambda **k: LossyLeadScrew("s", **{"lead": 2e-3, **k}), "LossyLeadScrew 's'", "power_reg",
+     "W", "positive"),
+    (lambda **k: LossyGear("g", **k), "LossyGear 'g'", "ratio", "1", "positive"),
+    (lambda **k: LossyGear("g", **k), "LossyGear 'g'", "eta_ab", "1", "positive"),
+    (lambda **k: LossyGear("g", **k), "LossyGear 'g'", "eta_ba", "1", None),
+    (lambda **k: LossyGear("g", **k), "LossyGear 'g'", "power_reg", "W", "positive"),
+    (lambda **k: LossyGear("g", **k), "LossyGear 'g'", "v_reg", "rad/s", "positive"),
+    (lambda **k: EMF("emf", **k), "EMF 'emf'", "k", "V*s/rad", "positive"),
+    (lambda **k: DCMotor("m", **k), "DCMotor 'm'", "R", "Ohm", "nonnegative"),
+    (lambda **k: DCMotor("m", **k), "DCMotor 'm'", "L", "H", "positive"),
+    (lambda **k: DCMotor("m", **k), "DCMotor 'm'", "k", "V*s/rad", "positive"),
+    (lambda **k: DCMotor("m", **k), "DCMotor 'm'", "J", "kg*m^2", "nonnegative"),
+    (lambda **k: IdealGear("g", **k), "IdealGear 'g'", "ratio", "1", "positive"),
+    (lambda **k: LeadScrew("s", **k), "LeadScrew 's'", "lead", "m", "positive"),
+    (lambda **k: LeadScrew("s", **k), "LeadScrew 's'", "efficiency", "1", "positive"),
+    (lambda **k: TranslationalElastoGap("gap", **k), "TranslationalElastoGap 'gap'", "c", "N/m",
+     "positive"),
+    (lambda **k: TranslationalElastoGap("gap", **k), "TranslationalElastoGap 'gap'", "d",
+     "N*s/m", "nonnegative"),
+    (lambda **k: TranslationalElastoGap("gap", **k), "TranslationalElastoGap 'gap'", "s_rel0",
+     "m", None),
+    (lambda **k: RotationalElastoGap("gap", **k), "RotationalElastoGap 'gap'", "c", "N*m/rad",
+     "positive"),
+    (lambda **k: RotationalElastoGap("gap", **k), "RotationalElastoGap 'gap'", "d",
+     "N*m*s/rad", "nonnegative"),
+]
+FIELD = {"phi_rel0": "s_rel0"}
+
+
+@pytest.mark.parametrize("make, owner, role, unit, kind", ROLES,
+                         ids=[f"{o.split()[0]}.{r}" for _, o, r, _, _ in ROLES])
+def test_every_parameter_error_names_the_component_the_parameter_and_the_unit(
+        make, owner, role, unit, kind) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ParameterError, match=_full(
+            f"{owner}: {role} = 'abc' is a string, not a number [{unit}]; give a float or a "
+            "Parameter")):
+        make(**{role: "abc"})
+    with pytest.raises(ParameterError, match=_full(f"{owner}: {role} = inf [{unit}] is not "
+                                                   "finite")):
+        make(**{role: math.inf})
+    if kind == "positive":
+        with pytest.raises(ParameterError, match=_full(f"{owner}: {role} must be > 0 [{unit}], "
+                                                       "got 0.0")):
+            make(**{role: 0.0})
+        make(**{role: 0.5})
+    elif kind == "nonnegative":
+        with pytest.raises(ParameterError, match=_full(
+                f"{owner}: {role} must be >= 0 [{unit}], got -1.0")):
+            make(**{role: -1.0})
+        make(**{role: 0.0})
+    else:
+        make(**{role: -0.5})
+
+
+def test_rotational_gap_names_its_angle() -> None:
+    with pytest.raises(ParameterError, match=_full(
+            "RotationalElastoGap 'gap': phi_rel0 = 'abc' is a string, not a number [rad]; give "
+            "a float or a Parameter")):
+        RotationalElastoGap("gap", s_rel0="abc")
+    with pytest.raises(ParameterError, match=_full(
+            "RotationalElastoGap 'gap': phi_rel_start must be a finite number [rad], got nan")):
+        RotationalElastoGap("gap", s_rel_start=math.nan)
+    with pytest.raises(ParameterError, match=_full(
+            "TranslationalElastoGap 'gap': s_rel_start must be a finite number [m], got 'x'")):
+        TranslationalElastoGap("gap", s_rel_start="x")  # type: ignore[arg-type]
+    for n in (0.5, math.inf, True, "1"):
+        with pytest.raises(ParameterError, match=_full(
+                f"TranslationalElastoGap 'gap': the exponent n must be a number >= 1 (1: linear "
+                f"contact, 1.5: Hertz), got {n!r}")):
+            TranslationalElastoGap("gap", n=n)  # type: ignore[arg-type]
+    assert TranslationalElastoGap("gap", n=1.0).stiffness_unit == "N/m"
+    assert RotationalElastoGap("gap", n=2.0).stiffness_unit == "N*m/rad**2"
+
+
+def test_efficiency_and_type_errors_of_gears_and_screws() -> None:
+    for eta in (1.5, Parameter("e", 1.5)):
+        with pytest.raises(ParameterError,
+                           match=_full("LossyGear 'g': eta_ab must be in (0, 1], got 1.5")):
+            LossyGear("g", eta_ab=eta)
+        with pytest.raises(ParameterError, match=_full(
+                "LossyGear 'g': eta_ba must be <= 1 (<= 0 means self-locking), got 1.5")):
+            LossyGear("g", eta_ba=eta)
+        with pytest.raises(ParameterError,
+                           match=_full("IdealGear 'g': efficiency must be in (0, 1], got 1.5")):
+            IdealGear("g", efficiency=eta)
+        with pytest.raises(ParameterError,
+                           match=_full("LeadScrew 's': efficiency must be in (0, 1], got 1.5")):
+            LeadScrew("s", efficiency=eta)
+    LossyGear("g", eta_ab=1.0, eta_ba=1.0)
+    with pytest.raises(ParameterError, match=_full(
+            "LossyGear 'g': bearing must be a bondgraph.friction.FrictionLaw, got 3.0")):
+        LossyGear("g", bearing=3.0)  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match=_full(
+            "LossyGear 'g': realisation must be a FrictionRealisation, got 'smooth'")):
+        LossyGear("g", realisation="smooth")  # type: ignore[arg-type]
+    LossyGear("g", bearing=FrictionLaw.symmetric(0.01), realisation=FrictionRealisation.INPUT)
+    geometry = "LossyLeadScrew 's': give either lead [m] or both r_s [m] and lead_angle [rad]"
+    for kw in ({}, {"r_s": 4e-3}, {"lead_angle": 0.1}, {"lead": 2e-3, "lead_angle": 0.1},
+               {"lead": 2e-3, "r_s": 4e-3, "lead_angle": 0.1}):
+        with pytest.raises(ParameterError, match=_full(geometry)):
+            LossyLeadScrew("s", **kw)
+    with pytest.warns(DeprecationWarning, match=re.escape(
+            "IdealGear 'g': efficiency < 1 is applied only while the gear is driven from "
+            "flange_a (back-driven it would create energy); use LossyGear(ratio, eta_ab=..., "
+            "eta_ba=...) for losses in both directions")):
+        IdealGear("g", efficiency=0.5)
+
+
+@pytest.mark.parametrize("cls, unit, speed", [(TranslationalHardStop, "m", "m/s"),
+                                              (RotationalHardStop, "rad", "rad/s")])
+def test_hard_stop_errors_whole(cls, unit: str, speed: str) -> None:  # type: ignore[no-untyped-def]
+    who = f"{cls.__name__} 'end'"
+    for role in ("s_min", "s_max", "e", "s_rel_start", "v_rest"):
+        for bad in ("x", True, math.nan):
+            with pytest.raises(ParameterError,
+                               match=_full(f"{who}: {role} must be a number, got {bad!r}")):
+                cls("end", **{"s_min": 0.0, "s_max": 1.0, role: bad})
+    for lo, hi in ((1.0, 0.0), (0.5, 0.5)):
+        with pytest.raises(ParameterError, match=_full(
+                f"{who}: s_min = {lo} must be below s_max = {hi} [{unit}]")):
+            cls("end", s_min=lo, s_max=hi, s_rel_start=0.5)
+    for e in (-0.1, 1.5):
+        with pytest.raises(ParameterError, match=_full(
+                f"{who}: the coefficient of restitution e must be in [0, 1], got {e}")):
+            cls("end", e=e)
+    cls("end", e=0.0), cls("end", e=1.0)
+    for start, lo, hi in ((2.0, 0.0, 1.0), (-0.5, 0.0, 1.0), (math.inf, -math.inf, math.inf)):
+        with pytest.raises(ParameterError, match=_full(
+                f"{who}: s_rel_start = {start} [{unit}] lies outside the stops [{lo}, {hi}]")):
+            cls("end", s_min=lo, s_max=hi, s_rel_start=start)
+    cls("end", s_min=0.0, s_max=1.0, s_rel_start=0.0), cls("end", s_min=0.0, s_max=1.0,
+                                                           s_rel_start=1.0)
+    for v in (0.0, -1.0, math.inf):
+        with pytest.raises(ParameterError, match=_full(
+                f"{who}: v_rest must be > 0 [{speed}], got {v}")):
+            cls("end", v_rest=v)
