@@ -271,3 +271,97 @@ def test_hard_stop_errors_whole(cls, unit: str, speed: str) -> None:  # type: ig
         with pytest.raises(ParameterError, match=_full(
                 f"{who}: v_rest must be > 0 [{speed}], got {v}")):
             cls("end", v_rest=v)
+
+
+# ---------------------------------------- DC motor -> ideal gear -> lead screw -> carriage
+def drive_model(*, eta_g: float, eta_s: float, J_rotor: float):  # type: ignore[no-untyped-def]
+    import warnings
+
+    from bondgraph.components import electrical as el
+    m = Model("drive")
+    v = m.add(el.VoltageSource("V", v=Input("u")))
+    gnd = m.add(el.Ground("gnd"))
+    mot = m.add(DCMotor("motor", R=0.4, L=5e-4, k=0.035, J=J_rotor))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)      # IdealGear efficiency < 1
+        gear = m.add(IdealGear("gear", ratio=21.0, efficiency=eta_g))
+    ia = m.add(rot.Inertia("ia", J=1e-5))
+    screw = m.add(LeadScrew("screw", lead=2e-3, efficiency=eta_s))
+    cart = m.add(tr.Mass("cart", m=3.0))
+    m.connect(v.p, mot.p)
+    m.connect(v.n, mot.n, gnd.p)
+    m.connect(mot.shaft, ia.flange, gear.flange_a)
+    m.connect(gear.flange_b, screw.shaft)
+    m.connect(screw.nut, cart.flange)
+    return m.compile()
+
+
+@pytest.mark.parametrize("eta_g, eta_s, J_rotor, V", [(0.8, 0.7, 0.0, 12.0),
+                                                      (1.0, 1.0, 4e-6, -5.0),
+                                                      (1.0, 0.6, 0.0, 3.0)])
+def test_motor_gear_screw_carriage_against_the_hand_derived_linear_ode(
+        eta_g: float, eta_s: float, J_rotor: float, V: float) -> None:
+    """The carriage is rigidly coupled to the motor: one mechanical state. With p = lead /
+    (2 pi) and the efficiencies of the (driven) gear and screw,
+    L di/dt = V - R i - k w,  J_eq dw/dt = k i,  J_eq = J_rotor + J_a + m (p/N)^2/(eta_g eta_s);
+    solved exactly with the matrix exponential."""
+    import numpy as np
+    from scipy.linalg import expm
+    s = drive_model(eta_g=eta_g, eta_s=eta_s, J_rotor=J_rotor)
+    R, L, k, N, p, m = 0.4, 5e-4, 0.035, 21.0, 2e-3 / (2 * math.pi), 3.0
+    j_eq = J_rotor + 1e-5 + m * (p / N) ** 2 / (eta_g * eta_s)
+    A = np.array([[-R / L, -k / L, 1 / L], [k / j_eq, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    t1 = 0.02
+    want = expm(A * t1) @ np.array([0.0, 0.0, V])
+    res = simulate(s, (0.0, t1), inputs={"u": V}, t_eval=[t1], rtol=1e-11, atol=1e-13)
+    names = list(s.state_names)
+    w_name = "motor.rotor.w" if "motor.rotor.w" in names else "ia.w"
+    assert float(res["motor.L.i"][-1]) == pytest.approx(want[0], rel=1e-7)
+    assert float(res[w_name][-1]) == pytest.approx(want[1], rel=1e-7)
+    assert ("motor.rotor.J" in s.parameter_names) is (J_rotor > 0)
+    if J_rotor > 0:
+        assert s.parameter("motor.rotor.J").value == J_rotor
+
+
+def test_drive_parameters_carry_value_unit_description_and_range() -> None:
+    """Every parameter of the built components: its value, SI unit, description and
+    admissible range (checked again for every override at simulate time)."""
+    s = drive_model(eta_g=0.8, eta_s=0.7, J_rotor=0.0)
+    got = {p.name: (p.value, p.unit, p.description, p.minimum, p.maximum, p.exclusive_minimum)
+           for p in s.parameters}
+    assert got == {
+        "motor.R.R": (0.4, "Ohm", "resistance", 0.0, None, False),
+        "motor.L.L": (5e-4, "H", "inductance", 0.0, None, True),
+        "motor.emf.k": (0.035, "V*s/rad", "EMF constant", 0.0, None, True),
+        "gear.ratio": (21.0, "1", "gear ratio w_a/w_b", 0.0, None, True),
+        "gear.efficiency": (0.8, "1", "efficiency while driven from the input", 0.0, 1.0, True),
+        "ia.J": (1e-5, "kg*m^2", "inertia", 0.0, None, True),
+        "screw.lead": (2e-3, "m", "advance per revolution", 0.0, None, True),
+        "screw.efficiency": (0.7, "1", "efficiency while driven from the input", 0.0, 1.0,
+                             True),
+        "cart.m": (3.0, "kg", "inertia", 0.0, None, True),
+    }
+    ideal = drive_model(eta_g=1.0, eta_s=1.0, J_rotor=1e-6)
+    assert "gear.efficiency" not in ideal.parameter_names
+    assert "screw.efficiency" not in ideal.parameter_names
+    with pytest.raises(ParameterError, match=_full(
+            "parameter 'gear.efficiency': value 1.5 [1] must be <= 1.0")):
+        simulate(s, (0.0, 1e-3), inputs={"u": 1.0}, params={"gear.efficiency": 1.5})
+    with pytest.raises(ParameterError, match=_full(
+            "parameter 'motor.emf.k': value 0.0 [V*s/rad] must be > 0.0")):
+        simulate(s, (0.0, 1e-3), inputs={"u": 1.0}, params={"motor.emf.k": 0.0})
+
+
+def test_a_ratio_given_as_an_expression_is_refused_at_compile() -> None:
+    from bondgraph import ModelError
+    m = Model("g")
+    src = m.add(rot.TorqueSource("src", tau=1.0))
+    ia = m.add(rot.Inertia("ia", J=1e-5))
+    gear = m.add(IdealGear("gear", ratio=2 * Parameter("n", 10.5)))
+    ib = m.add(rot.Inertia("ib", J=1e-3))
+    m.connect(src.flange, ia.flange, gear.flange_a)
+    m.connect(gear.flange_b, ib.flange)
+    with pytest.raises(ModelError, match=_full(
+            "element 'gear' uses n, which is neither one of its parameters nor an input; pass "
+            "the Parameter objects it uses (uses=...) or the Input")):
+        m.compile()
