@@ -365,3 +365,94 @@ def test_a_ratio_given_as_an_expression_is_refused_at_compile() -> None:
             "element 'gear' uses n, which is neither one of its parameters nor an input; pass "
             "the Parameter objects it uses (uses=...) or the Input")):
         m.compile()
+
+
+# ---------------------------------------------------------------------------------- end stops
+def _ball_below(m: float = 2.0, h: float = 0.3):  # type: ignore[no-untyped-def]
+    """The ball of tests/test_end_stops.py wired the other way round: the ball on flange_a,
+    the ground on flange_b, so s_rel = s_ground - s_ball <= 0 (s_max = 0)."""
+    G = 9.81
+    model = Model("ball")
+    mass = model.add(tr.Mass("mass", m=m, v0=0.0))
+    weight = model.add(tr.ForceSource("weight", f=-m * G))
+    floor = model.add(TranslationalHardStop("floor", s_max=0.0, e=0.0, s_rel_start=-h))
+    model.connect(mass.flange, weight.flange, floor.flange_a)
+    model.connect(floor.flange_b, model.add(tr.Fixed("ground")).flange)
+    return model.compile()
+
+
+def test_hard_stop_force_on_flange_b_whichever_flange_the_body_is_on() -> None:
+    """Resting on the stop, the ball's weight m g is held. ``f`` is Modelica's cut force at
+    flange_b (the force on the body there is -f): with the ball on flange_b resting on s_min it
+    is -m g (tests/test_end_stops.py); with the ball on flange_a resting on s_max it is +m g
+    (the ground at flange_b is pushed down, so it pushes the stop up)."""
+    import numpy as np
+    s = _ball_below()
+    res = simulate(s, (0.0, 1.0), t_eval=np.linspace(0.0, 1.0, 11))
+    assert [ev.name for ev in res.events] == ["floor.rest"]
+    after = res.t > res.events[0].t + 1e-9
+    assert np.allclose(res["floor.f"][after], 2.0 * 9.81, rtol=1e-12)
+    assert np.allclose(res["floor.v_rel"][after], 0.0, atol=1e-12)
+    before = res.t < res.events[0].t
+    assert np.allclose(res["floor.f"][before], 0.0)
+    assert np.allclose(res["floor.v_rel"][before], 9.81 * res.t[before], rtol=1e-9)
+    # s_rel = s_ground - s_ball grows as the ball falls: v_rel = g t
+
+
+@pytest.mark.parametrize("cls, force, pos", [(TranslationalHardStop, "N", "m"),
+                                             (RotationalHardStop, "N*m", "rad")])
+def test_hard_stop_declares_its_force_input_and_position_output(cls, force: str, pos: str) -> None:  # type: ignore[no-untyped-def]
+    from bondgraph.components import rotational as r_, translational as t_
+    dom = t_ if cls is TranslationalHardStop else r_
+    model = Model("m")
+    body = model.add(dom.Mass("body", m=1.0) if dom is t_ else dom.Inertia("body", J=1.0))
+    stop = model.add(cls("stop", s_min=-1.0, s_max=1.0))
+    model.connect(stop.flange_b, body.flange)
+    model.connect(stop.flange_a, model.add(dom.Fixed("ground")).flange)
+    s = model.compile()
+    p = "s" if cls is TranslationalHardStop else "phi"
+    assert [(i.name, i.unit, i.description) for i in s.inputs] == [
+        ("stop.f", force, "contact force of the hard stop on flange_b (set by simulate)")]
+    assert [(o.name, o.unit) for o in s.outputs] == [(f"stop.{p}_rel", pos)]
+
+
+@pytest.mark.parametrize("n, s0", [(1.0, 0.0), (1.5, 2e-3)])
+def test_elastic_gap_variables_pointwise_by_hand(n: float, s0: float) -> None:
+    """Every variable of a damped gap from the state by hand: delta = max(s0 - s_rel, 0),
+    f_c = -c delta^n, f_d = clip(d v_rel, f_c, -f_c), f = f_c + f_d, contact = [s_rel < s0],
+    lossPower = f_d v_rel >= 0 (mass on flange_b, wall on flange_a: v_rel = v)."""
+    import numpy as np
+    m, c, d = 2.0, 1e4 if n == 1.0 else 4e5, 150.0
+    model = Model("gap")
+    mass = model.add(tr.Mass("mass", m=m, v0=-1.0))
+    gap = model.add(TranslationalElastoGap("gap", c=c, d=d, s_rel0=s0, n=n,
+                                           s_rel_start=s0 + 0.01))
+    model.connect(mass.flange, gap.flange_b)
+    model.connect(gap.flange_a, model.add(tr.Fixed("wall")).flange)
+    s = model.compile()
+    got = {p.name: (p.unit, p.description, p.minimum, p.exclusive_minimum) for p in s.parameters}
+    unit = "N/m" if n == 1.0 else "N/m**1.5"
+    assert got["gap.c"] == (unit, "contact stiffness", 0.0, True)
+    assert got["gap.d"] == ("N*s/m", "contact damping", 0.0, False)
+    assert got["gap.s_rel0"] == ("m", "relative position at first contact", None, False)
+    t = np.linspace(0.0, 0.06, 3001)
+    res = simulate(s, (0.0, 0.06), t_eval=t, rtol=1e-10, atol=1e-12)
+    x, v = res["gap.s_rel"], res["mass.v"]
+    delta = np.maximum(s0 - x, 0.0)
+    fc = -c * delta ** n
+    fd = np.clip(d * v, fc, -fc)
+    assert np.array_equal(res["gap.contact"], (x < s0).astype(float))
+    assert res["gap.contact"].any() and not res["gap.contact"].all()
+    assert np.allclose(res["gap.v_rel"], v, rtol=0, atol=1e-15)
+    assert np.allclose(res["gap.f_c"], fc, rtol=1e-12, atol=1e-12)
+    assert np.allclose(res["gap.f_d"], fd, rtol=1e-12, atol=1e-12)
+    assert np.allclose(res["gap.f"], fc + fd, rtol=1e-12, atol=1e-12)
+    assert np.allclose(res["gap.lossPower"], fd * v, rtol=1e-12, atol=1e-12)
+    assert (res["gap.lossPower"] >= -1e-12).all()
+    clipped = np.abs(d * v) > -fc
+    assert (clipped & (delta > 0)).any()         # the clip is exercised in compression...
+    assert ((~clipped) & (delta > 0)).any()      # ...and the plain damper too
+    # Newton: m dv/dt = -f (f is the cut force at flange_b; the gap pushes the mass by -f)
+    a = np.gradient(v, t)
+    inner = slice(5, -5)
+    assert np.allclose(m * a[inner], -res["gap.f"][inner], rtol=0, atol=2e-2 * np.abs(fc).max())
