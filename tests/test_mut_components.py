@@ -352,12 +352,13 @@ def test_drive_parameters_carry_value_unit_description_and_range() -> None:
         simulate(s, (0.0, 1e-3), inputs={"u": 1.0}, params={"motor.emf.k": 0.0})
 
 
-def test_a_ratio_given_as_an_expression_is_refused_at_compile() -> None:
+@pytest.mark.parametrize("cls", [IdealGear, LossyGear])
+def test_a_ratio_given_as_an_expression_is_refused_at_compile(cls) -> None:  # type: ignore[no-untyped-def]
     from bondgraph import ModelError
     m = Model("g")
     src = m.add(rot.TorqueSource("src", tau=1.0))
     ia = m.add(rot.Inertia("ia", J=1e-5))
-    gear = m.add(IdealGear("gear", ratio=2 * Parameter("n", 10.5)))
+    gear = m.add(cls("gear", ratio=2 * Parameter("n", 10.5)))
     ib = m.add(rot.Inertia("ib", J=1e-3))
     m.connect(src.flange, ia.flange, gear.flange_a)
     m.connect(gear.flange_b, ib.flange)
@@ -456,3 +457,62 @@ def test_elastic_gap_variables_pointwise_by_hand(n: float, s0: float) -> None:
     a = np.gradient(v, t)
     inner = slice(5, -5)
     assert np.allclose(m * a[inner], -res["gap.f"][inner], rtol=0, atol=2e-2 * np.abs(fc).max())
+
+
+# ------------------------------------------------------------------------ the lossy gear again
+def _gear(**kw):  # type: ignore[no-untyped-def]
+    """torque tau_a -> inertia 0.2 -> LossyGear(5, 0.8, 0.6) -> massless flange_b with tau_b,
+    built in each test (so each test exercises the mesh law it checks)."""
+    m = Model("gear")
+    src_a = m.add(rot.TorqueSource("src_a", tau=Input("tau_a")))
+    ia = m.add(rot.Inertia("ia", J=0.2))
+    gear = m.add(LossyGear("gear", ratio=5.0, eta_ab=0.8, eta_ba=0.6, **kw))
+    src_b = m.add(rot.TorqueSource("src_b", tau=Input("tau_b")))
+    m.connect(src_a.flange, ia.flange, gear.flange_a)
+    m.connect(gear.flange_b, src_b.flange)
+    return m.compile()
+
+
+def _gear_accel(s, tau_a: float, tau_b: float, **params: float) -> float:  # type: ignore[no-untyped-def]
+    res = simulate(s, (0.0, 0.2), inputs={"tau_a": tau_a, "tau_b": tau_b}, t_eval=[0.1, 0.2],
+                   rtol=1e-10, atol=1e-12, params=params)
+    w = res["ia.w"]
+    return float(w[-1] - w[0]) / 0.1
+
+
+def test_lossy_gear_both_power_directions_and_self_locking_in_one_model() -> None:
+    """Driven from a: J dw/dt = tau_a - T_L / (N eta_ab); back-driven from b: J dw/dt =
+    eta_ba tau_b / N (also for another eta_ba); eta_ba <= 0 locks: no torque gets through."""
+    s = _gear()
+    assert _gear_accel(s, 2.0, -3.0) == pytest.approx((2.0 - 3.0 / (5.0 * 0.8)) / 0.2, rel=1e-7)
+    assert _gear_accel(s, -2.0, 3.0) == pytest.approx(-(2.0 - 3.0 / (5.0 * 0.8)) / 0.2,
+                                                      rel=1e-7)
+    assert _gear_accel(s, 0.0, 3.0) == pytest.approx(0.6 * 3.0 / (5.0 * 0.2), rel=1e-7)
+    assert _gear_accel(s, 0.0, -3.0, **{"gear.eta_ba": 0.3}) == \
+        pytest.approx(-0.3 * 3.0 / (5.0 * 0.2), rel=1e-7)
+    for eta_ba in (0.0, -0.3):
+        res = simulate(s, (0.0, 0.2), inputs={"tau_a": 0.0, "tau_b": 3.0}, t_eval=[0.2],
+                       rtol=1e-10, atol=1e-12, params={"gear.eta_ba": eta_ba})
+        assert abs(float(res["ia.w"][-1])) < 1e-4          # unlocked: 0.6 * 3 / 1 * 0.2 = 0.36
+
+
+def test_lossy_gear_parameters_and_its_bearing_input() -> None:
+    s = _gear(bearing=FrictionLaw.symmetric(0.5), v_reg=2e-6)
+    got = {p.name: (p.value, p.unit, p.description, p.minimum, p.exclusive_minimum)
+           for p in s.parameters if p.name.startswith("gear.")}
+    assert got["gear.ratio"] == (5.0, "1", "gear ratio w_a/w_b", 0.0, True)
+    assert got["gear.eta_ab"] == (0.8, "1", "mesh efficiency driven from flange_a", None, False)
+    assert got["gear.eta_ba"] == (0.6, "1", "mesh efficiency back-driven from flange_b (<= 0: "
+                                            "locking)", None, False)
+    assert got["gear.power_reg"] == (1e-6, "W", "width of the smooth power-direction switch",
+                                     0.0, True)
+    assert got["gear.bearing.v_reg"] == (2e-6, "rad/s",
+                                         "regularisation speed of the bearing friction", None,
+                                         False)
+    assert {k for k in got if k.startswith("gear.bearing.")} >= {"gear.bearing.v_reg"}
+    si = _gear(bearing=FrictionLaw.symmetric(0.5), realisation=FrictionRealisation.INPUT)
+    assert [(i.name, i.unit, i.description) for i in si.inputs
+            if i.name.startswith("gear.")] == [
+        ("gear.bearing.f", "N*m", "bearing friction torque opposing w_a")]
+    # the smooth bearing: tau_a = 0.8 against tau_bf = 0.5, no load: (0.8 - 0.5) / J
+    assert _gear_accel(s, 0.8, 0.0) == pytest.approx((0.8 - 0.5) / 0.2, rel=1e-6)
