@@ -44,7 +44,7 @@ def screw_model(**geometry: float):  # type: ignore[no-untyped-def]
     return m.compile()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture   # per test: mutmut attributes a module fixture's calls to its first test
 def by_lead():  # type: ignore[no-untyped-def]
     return screw_model(lead=2e-3)
 

@@ -49,13 +49,11 @@ def _c_file() -> str:
     return "\n".join(lines) + "\n"
 
 
-@pytest.fixture(scope="module")
-def lib(tmp_path_factory):  # type: ignore[no-untyped-def]
+def _compile(tmp_path) -> ctypes.CDLL:  # type: ignore[no-untyped-def]
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler (cc or gcc) on PATH")
-    d = tmp_path_factory.mktemp("cprint")
-    src, so = d / "printed.c", d / "printed.so"
+    src, so = tmp_path / "printed.c", tmp_path / "printed.so"
     src.write_text(_c_file())
     subprocess.run([cc, "-std=c99", "-O0", "-shared", "-fPIC", "-Werror=implicit-function-"
                     "declaration", "-o", str(so), str(src), "-lm"], check=True,
@@ -69,27 +67,29 @@ def _exact(e: sympy.Expr, px: float, py: float) -> float | None:
     return float(v) if v.is_real and v.is_finite else None
 
 
-@pytest.mark.parametrize("k", range(len(EXPRS)), ids=[str(e) for e in EXPRS])
-def test_every_printed_expression_computes_the_exact_value(lib, k: int) -> None:  # type: ignore[no-untyped-def]
-    e = EXPRS[k]
+def test_every_printed_expression_computes_the_exact_value(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """All expressions printed and compiled in one test (one compiler run), each checked at
+    every point where it is a finite real."""
+    lib = _compile(tmp_path)
     arr = ctypes.c_double * 2
-    for px, py in POINTS:
-        want = _exact(e, px, py)
-        if want is None:
-            continue
-        v = arr(px, py)
-        out = arr(0.0, 0.0)
-        got = {}
-        for kind in ("fast", "sym"):
-            f = getattr(lib, f"{kind}_{k}")
-            f.restype = ctypes.c_double
-            got[kind] = f(v)
-        for cse in (0, 1):
-            getattr(lib, f"body_{k}_{cse}")(v, out)
-            got[f"body{cse}"] = out[0]
-            assert out[1] == pytest.approx(2 * want, rel=1e-14, abs=1e-300)
-        for kind, g in got.items():
-            assert g == pytest.approx(want, rel=1e-14, abs=1e-300), (kind, px, py)
+    for k, e in enumerate(EXPRS):
+        for px, py in POINTS:
+            want = _exact(e, px, py)
+            if want is None:
+                continue
+            v = arr(px, py)
+            out = arr(0.0, 0.0)
+            got = {}
+            for kind in ("fast", "sym"):
+                f = getattr(lib, f"{kind}_{k}")
+                f.restype = ctypes.c_double
+                got[kind] = f(v)
+            for cse in (0, 1):
+                getattr(lib, f"body_{k}_{cse}")(v, out)
+                got[f"body{cse}"] = out[0]
+                assert out[1] == pytest.approx(2 * want, rel=1e-14, abs=1e-300), (e, px, py)
+            for kind, g in got.items():
+                assert g == pytest.approx(want, rel=1e-14, abs=1e-300), (e, kind, px, py)
 
 
 def test_numbers_are_printed_as_exact_double_literals() -> None:
