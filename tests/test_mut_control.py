@@ -409,6 +409,10 @@ def test_feedforward_hands_over_and_resumes_by_hand() -> None:
     ff2 = _ff(delay_samples=2)
     _, s = _run(ff2, XS, RS)
     assert ff2.handover(s) == Handover(3.0, 4.0, 9.0, (4.0, 9.0))
+    ff3 = _ff(delay_samples=3)
+    out3, s3 = _run(ff3, XS, RS)
+    assert out3 == [0.0, 0.0, 0.0]
+    assert ff3.handover(s3) == Handover(3.0, 4.0, 9.0, (2.0, 4.0, 9.0))   # the newest in flight
     assert _ff().handover(FeedforwardState(1.0, 2.0, 3.0, ())) == Handover(1.0, 2.0, 0.0, ())
     got = ff2.resume(Handover(0.5, 1.5, 7.0, (3.0,)))
     assert got == FeedforwardState(0.5, 1.5, None, (3.0, 3.0))
