@@ -82,6 +82,15 @@ def test_lead_screw_by_radius_and_lead_angle() -> None:
     s = screw_model(r_s=4e-3, lead_angle=0.08)
     assert [n for n in s.parameter_names if n.startswith("screw.")] == [
         "screw.r_s", "screw.lead_angle", "screw.eta_drive", "screw.eta_back", "screw.power_reg"]
+    got = {q.name: (q.unit, q.description) for q in s.parameters if q.name.startswith("screw.")}
+    assert got == {"screw.r_s": ("m", "screw radius"), "screw.lead_angle": ("rad", "lead angle"),
+                   "screw.eta_drive": ("1", "efficiency driven from the shaft"),
+                   "screw.eta_back": ("1", "efficiency back-driven from the nut (<= 0: "
+                                           "self-locking)"),
+                   "screw.power_reg": ("W", "width of the regularised power-direction switch")}
+    by = screw_model(lead=2e-3)
+    assert (by.parameter("screw.lead").unit, by.parameter("screw.lead").description) == \
+        ("m", "advance per screw revolution")
     p = 4e-3 * math.tan(0.08)
     a = mean_acceleration(s, 0.02, -20.0)
     assert a == pytest.approx((0.02 - p * 20.0 / ED) / J, rel=1e-7)
@@ -516,3 +525,51 @@ def test_lossy_gear_parameters_and_its_bearing_input() -> None:
         ("gear.bearing.f", "N*m", "bearing friction torque opposing w_a")]
     # the smooth bearing: tau_a = 0.8 against tau_bf = 0.5, no load: (0.8 - 0.5) / J
     assert _gear_accel(s, 0.8, 0.0) == pytest.approx((0.8 - 0.5) / 0.2, rel=1e-6)
+
+
+def test_directional_efficiency_in_the_switch_by_hand() -> None:
+    """eta = 1 / ((1 - w) / eta_drive + w max(eta_back, 0)), w = tanh(max(-P, 0) / P_reg)^2:
+    at P = -P_reg atanh(0.6), w = 0.36 exactly (also for a self-locking eta_back < 0)."""
+    from bondgraph.components.leadscrew import directional_efficiency
+    P = sympy.Symbol("P", real=True)
+    pr = 0.01
+    p_mid = -pr * math.atanh(0.6)
+    for eb, want in ((0.5, 1 / (0.64 / 0.8 + 0.36 * 0.5)), (-0.3, 1 / (0.64 / 0.8))):
+        e = directional_efficiency(P, 0.8, eb, pr)
+        assert float(e.subs(P, p_mid)) == pytest.approx(want, rel=1e-12)
+        assert float(e.subs(P, 0.3)) == 0.8 and float(e.subs(P, 0)) == 0.8
+
+
+def test_ideal_gear_deprecation_points_at_the_callers_line_and_only_below_one() -> None:
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        IdealGear("g", ratio=2.0)
+        IdealGear("g", ratio=2.0, efficiency=1.0)
+    with pytest.warns(DeprecationWarning) as rec:
+        IdealGear("g", ratio=2.0, efficiency=0.9)
+    assert rec[0].filename == __file__
+
+
+def test_rotational_hard_stop_holds_a_torque_and_reports_it() -> None:
+    """A body pushed by -T onto s_min = 0 rests there; the stop's torque ``tau`` (Modelica's cut
+    torque at flange_b, as ``f``) is -T, and equals its input ``stop.f``; mirrored (body on
+    flange_a, resting on s_max = 0) it is +T."""
+    import numpy as np
+    T = 0.5
+    for mirrored in (False, True):
+        model = Model("r")
+        body = model.add(rot.Inertia("body", J=0.1))
+        push = model.add(rot.TorqueSource("push", tau=-T))
+        stop = model.add(RotationalHardStop("stop", s_min=-math.inf if mirrored else 0.0,
+                                            s_max=0.0 if mirrored else math.inf,
+                                            s_rel_start=-0.01 if mirrored else 0.01))
+        model.connect(body.flange, push.flange, stop.flange_a if mirrored else stop.flange_b)
+        model.connect(stop.flange_b if mirrored else stop.flange_a,
+                      model.add(rot.Fixed("ground")).flange)
+        res = simulate(model.compile(), (0.0, 1.0), t_eval=np.linspace(0.0, 1.0, 11))
+        rest = [ev.t for ev in res.events if ev.name == "stop.rest"]
+        assert len(rest) == 1
+        after = res.t > rest[0] + 1e-9
+        assert np.allclose(res["stop.tau"][after], T if mirrored else -T, rtol=1e-12)
+        assert np.array_equal(res["stop.tau"], res["stop.f"])

@@ -32,6 +32,7 @@ EXPRS = [
     sympy.Abs(x - y), sympy.Piecewise((x, x > y), (y ** 2, True)),
     sympy.Float(0.1) * x + sympy.Float(2.5e-7), x ** 2 * y ** -3 * sympy.Rational(2, 9),
     -x / (y ** 5), (x * y) ** 4 + sympy.cos(x * y) ** 2 + sympy.cos(x * y),
+    1 / (x * y), -1 / (x * y ** 2), sympy.Rational(3, 2) / (x ** 3 * y),
 ]
 POINTS = [(0.7, 1.3), (-1.1, 0.4), (2.0, -3.0), (0.0, 1.0)]
 
@@ -124,6 +125,10 @@ def test_powers_are_products_up_to_four_and_pow_beyond() -> None:
     assert CPrinter(NAMES).doprint(x ** 3) == "((v[0])*(v[0])*(v[0]))"
     assert CPrinter(NAMES).doprint(x ** -2) == "(1.0/((v[0])*(v[0])))"
     assert CPrinter(NAMES).doprint((x + y) ** 2) == "((v[0] + v[1])*(v[0] + v[1]))"
+    assert CPrinter(NAMES).doprint(x ** 4) == "((v[0])*(v[0])*(v[0])*(v[0]))"
+    assert CPrinter(NAMES).doprint(x ** -4) == "(1.0/((v[0])*(v[0])*(v[0])*(v[0])))"
+    assert fast_print(1 / (x * y), pr) == "(1.0/(v[0]*v[1]))"
+    assert fast_print(-1 / (x * y ** 2), pr) == "(-1.0/(v[0]*(v[1]*v[1])))"
     assert CPrinter(NAMES).doprint(x ** 5) == "pow(v[0], 5)"
     assert CPrinter(NAMES).doprint(x ** -5) == "pow(v[0], -5)"
     assert CPrinter(NAMES).doprint(sympy.Heaviside(x)) == \

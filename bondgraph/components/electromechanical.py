@@ -106,10 +106,11 @@ class IdealGear(Component):
         _check_eff(self, self.efficiency)
         if not (isinstance(self.efficiency, (int, float)) and self.efficiency == 1):
             import warnings
+            # stacklevel 4: check <- Component.__post_init__ <- __init__ <- the caller's line
             warnings.warn(f"IdealGear {self.name!r}: efficiency < 1 is applied only while the "
                           "gear is driven from flange_a (back-driven it would create energy); "
                           "use LossyGear(ratio, eta_ab=..., eta_ba=...) for losses in both "
-                          "directions", DeprecationWarning, stacklevel=3)
+                          "directions", DeprecationWarning, stacklevel=4)
 
     def build(self, ctx: BuildContext) -> None:
         ratio = ctx.param(self, "ratio", self.ratio, "1", "gear ratio w_a/w_b", **POSITIVE)
