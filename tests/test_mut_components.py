@@ -426,13 +426,13 @@ def test_hard_stop_declares_its_force_input_and_position_output(cls, force: str,
     assert [(o.name, o.unit) for o in s.outputs] == [(f"stop.{p}_rel", pos)]
 
 
-@pytest.mark.parametrize("n, s0", [(1.0, 0.0), (1.5, 2e-3)])
+@pytest.mark.parametrize("n, s0", [(1.0, 0.0), (1.5, 2e-3), (2.0, 1e-3)])
 def test_elastic_gap_variables_pointwise_by_hand(n: float, s0: float) -> None:
     """Every variable of a damped gap from the state by hand: delta = max(s0 - s_rel, 0),
     f_c = -c delta^n, f_d = clip(d v_rel, f_c, -f_c), f = f_c + f_d, contact = [s_rel < s0],
     lossPower = f_d v_rel >= 0 (mass on flange_b, wall on flange_a: v_rel = v)."""
     import numpy as np
-    m, c, d = 2.0, 1e4 if n == 1.0 else 4e5, 150.0
+    m, c, d = 2.0, {1.0: 1e4, 1.5: 4e5, 2.0: 1e7}[n], 150.0
     model = Model("gap")
     mass = model.add(tr.Mass("mass", m=m, v0=-1.0))
     gap = model.add(TranslationalElastoGap("gap", c=c, d=d, s_rel0=s0, n=n,
@@ -441,7 +441,8 @@ def test_elastic_gap_variables_pointwise_by_hand(n: float, s0: float) -> None:
     model.connect(gap.flange_a, model.add(tr.Fixed("wall")).flange)
     s = model.compile()
     got = {p.name: (p.unit, p.description, p.minimum, p.exclusive_minimum) for p in s.parameters}
-    unit = "N/m" if n == 1.0 else "N/m**1.5"
+    unit = "N/m" if n == 1.0 else f"N/m**{n:g}"
+    assert [(st.name, st.unit) for st in s.states] == [("mass.v", "m/s"), ("gap.s_rel", "m")]
     assert got["gap.c"] == (unit, "contact stiffness", 0.0, True)
     assert got["gap.d"] == ("N*s/m", "contact damping", 0.0, False)
     assert got["gap.s_rel0"] == ("m", "relative position at first contact", None, False)
@@ -573,3 +574,36 @@ def test_rotational_hard_stop_holds_a_torque_and_reports_it() -> None:
         after = res.t > rest[0] + 1e-9
         assert np.allclose(res["stop.tau"][after], T if mirrored else -T, rtol=1e-12)
         assert np.array_equal(res["stop.tau"], res["stop.f"])
+
+
+def test_mesh_torque_factor_by_hand() -> None:
+    """kappa = 1 + t ((1/eta_ab - 1) w + (1 - max(eta_ba, 0)) (1 - w)), t = tanh(P / P_reg),
+    w = (1 + t) / 2: 1 at rest, 1/eta_ab driven, eta_ba back-driven, 0 when self-locking
+    (eta_ba <= 0), and in the switch at t = 0.5 by hand."""
+    from bondgraph.components.gears import mesh_torque_factor
+    k = lambda P, eb: float(mesh_torque_factor(P, 0.8, eb, 1e-3))  # noqa: E731
+    assert k(0.0, 0.6) == 1.0
+    assert k(1.0, 0.6) == pytest.approx(1.25, rel=1e-15)
+    assert k(-1.0, 0.6) == pytest.approx(0.6, rel=1e-15)
+    assert k(-1.0, -0.3) == pytest.approx(0.0, abs=1e-15)
+    P = 1e-3 * math.atanh(0.5)                            # t = 0.5, w = 0.75
+    assert k(P, 0.6) == pytest.approx(1 + 0.5 * (0.25 * 0.75 + 0.4 * 0.25), rel=1e-12)
+    assert k(-P, -0.3) == pytest.approx(1 - 0.5 * (0.25 * 0.25 + 1.0 * 0.75), rel=1e-12)
+
+
+def test_rotational_gap_reports_tau_and_its_alias_f() -> None:
+    import numpy as np
+    model = Model("bl")
+    body = model.add(rot.Inertia("body", J=0.5, w0=-2.0))
+    gap = model.add(RotationalElastoGap("gap", c=2e3, d=5.0, s_rel0=0.0, s_rel_start=0.05))
+    model.connect(body.flange, gap.flange_b)
+    model.connect(gap.flange_a, model.add(rot.Fixed("ground")).flange)
+    s = model.compile()
+    assert [(st.name, st.unit) for st in s.states] == [("body.w", "rad/s"), ("gap.phi_rel", "rad")]
+    res = simulate(s, (0.0, 0.1), t_eval=np.linspace(0.0, 0.1, 501), rtol=1e-10, atol=1e-12)
+    tau = res["gap.f_c"] + res["gap.f_d"]
+    assert (res["gap.f_c"] < 0).any()
+    assert np.allclose(res["gap.tau"], tau, rtol=1e-12, atol=1e-12)
+    assert np.array_equal(res["gap.f"], res["gap.tau"])
+    assert np.allclose(res["gap.w_rel"], res["body.w"], rtol=0, atol=1e-15)
+

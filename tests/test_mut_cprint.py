@@ -164,6 +164,10 @@ def test_unknown_symbols_and_functions_are_errors_naming_the_system_and_the_part
             "system 'sys': the output uses ['f'], which have no C99 equivalent in the printer; "
             "rewrite them with elementary functions")):
         body([f(x) + 1], "out", NAMES, "output", "sys", True)
+    with pytest.raises(CodegenError, match=_full(
+            "system 'sys': the rhs uses ['zeta'], which have no C99 equivalent in the printer; "
+            "rewrite them with elementary functions")):    # collected, not raised by sympy
+        body([sympy.zeta(x) + x], "out", NAMES, "rhs", "sys", False)
     pr = CPrinter(NAMES)
     assert fast_print(z, pr) == "__unknown__" and pr.unknown == {"z"}
     d = sympy.Dummy("u")

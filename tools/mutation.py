@@ -130,8 +130,15 @@ def run(modules: tuple[str, ...], tests: tuple[str, ...], *, children: int,
         if proc.returncode not in (0, 1):
             raise SystemExit(f"mutation: mutmut run failed (exit {proc.returncode}): "
                              f"{proc.stderr.strip().splitlines()[-1:]}")
-        res = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"],
-                             cwd=dest, capture_output=True, text=True, check=True).stdout
+        return score(dest, modules)
+
+
+def score(dest: Path, modules: tuple[str, ...]) -> list[ModuleScore]:
+    """Score the mutants of a (kept) run folder ``dest`` per module, leaving out the mutants
+    listed in ``tools/mutation_equivalent.toml`` now (so a kept run can be scored again after
+    that list was edited, without running the mutants again)."""
+    res = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"],
+                         cwd=dest, capture_output=True, text=True, check=True).stdout
     equivalent = _equivalent()
     table: dict[str, dict[str, int]] = {}
     eq: dict[str, int] = {}
@@ -167,6 +174,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--keep", type=Path, default=None,
                     help="run in this folder (outside the repository) and keep it, for "
                          "`mutmut show NAME` there (default: a temporary folder)")
+    ap.add_argument("--rescore", type=Path, default=None,
+                    help="do not run: score the run kept in this folder again with the "
+                         "current equivalents list (give the same --module arguments)")
     args = ap.parse_args(argv)
     if not 0.0 <= args.min_score <= 1.0:
         ap.error("--min-score is a share between 0 and 1")
@@ -185,8 +195,13 @@ def main(argv: list[str] | None = None) -> int:
         keep = args.keep.resolve()
         if keep.is_relative_to(ROOT) or (keep.exists() and any(keep.iterdir())):
             ap.error(f"--keep {args.keep}: give a new or empty folder outside the repository")
-    scores = run(modules, tests, children=args.children,
-                 keep=None if args.keep is None else args.keep.resolve())
+    if args.rescore is not None:
+        if not (args.rescore / "mutants").is_dir():
+            ap.error(f"--rescore {args.rescore}: not a folder kept by --keep (no mutants/)")
+        scores = score(args.rescore.resolve(), modules)
+    else:
+        scores = run(modules, tests, children=args.children,
+                     keep=None if args.keep is None else args.keep.resolve())
     if args.json:
         print(json.dumps([{"module": s.module, "score": s.score, "scored": s.scored,
                            "equivalent": s.equivalent, **s.counts,
