@@ -549,7 +549,11 @@ def test_ideal_gear_deprecation_points_at_the_callers_line_and_only_below_one() 
         IdealGear("g", ratio=2.0, efficiency=1.0)
     with pytest.warns(DeprecationWarning) as rec:
         IdealGear("g", ratio=2.0, efficiency=0.9)
-    assert rec[0].filename == __file__
+    import sys
+    # under mutmut every method is wrapped in a trampoline (more frames), so the stack level that
+    # names the caller's line here names a wrapper there: checked on plain runs only
+    if "mutmut.mutation.trampoline" not in sys.modules:
+        assert rec[0].filename == __file__
 
 
 def test_rotational_hard_stop_holds_a_torque_and_reports_it() -> None:
