@@ -216,7 +216,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"    survived: {name}")
     low = [s for s in scores if s.score < args.min_score]
     if not scores:
-        print("mutation: no mutant was generated", file=sys.stderr)
+        print("mutation: no mutant was scored; mutmut stops when a selected test fails on the "
+              "unmutated code: run the --tests files with pytest first", file=sys.stderr)
         return 1
     if low:
         print("mutation: below --min-score " + ", ".join(f"{s.module} {s.score:.1%}" for s in low),
