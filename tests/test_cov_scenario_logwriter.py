@@ -66,11 +66,13 @@ def test_table3_from_a_log_written_by_hand() -> None:
     assert tab.soft_peak == 16.0
     assert tab.detection_delay == pytest.approx(0.1, abs=1e-9)
     md = tab.markdown()
-    assert "| soft / stiff peak voltage [%]" in md and "66.67 |" in md
+    assert "| soft: peak of the 24 V supply [%] | 69.86 |    66.67 |" in md   # 16 / 24
     never = table3({"time": t, "mode": np.zeros_like(t), "reference": ref, "counts": counts,
                     "voltage": v}, 2.1e7, 3.3)
     assert math.isnan(never.soft_error) and never.detection_delay == math.inf
-    assert "nan |" in Table3(0.0, 0.0, 0.0, 0.0, 0.1).markdown()     # no stiff peak: no ratio
+    # the ratio is of the supply (main's 91440d9), so no stiff peak still gives one: 0 of 24 V
+    assert "| soft: peak of the 24 V supply [%] | 69.86 |     0.00 |" in \
+        Table3(0.0, 0.0, 0.0, 0.0, 0.1).markdown()
 
 
 def test_log_writer_chunks_flushes_and_reads_back(tmp_path: Path) -> None:
