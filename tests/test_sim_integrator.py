@@ -61,10 +61,14 @@ def test_exponential_step_tracks_radau_where_rk4_may_diverge(scale) -> None:  # 
     new = _replay(stage, p, U, Method.EXP_RK4, 2)
     assert np.max(np.abs(new[:, ix] - ref[:, ix])) < 0.1 * count       # 4.8 nm
     assert np.max(np.abs(new[:, 0] - ref[:, 0])) < 1e-3          # current [A]
-    old = _replay(stage, p, U, Method.RK4, 8)
     if not scale:        # nominal: RK4 x 8 is accurate too (0.002 counts here)
+        old = _replay(stage, p, U, Method.RK4, 8)
         assert np.max(np.abs(old[:, ix] - ref[:, ix])) < 0.05 * count
     else:                # h = 0.125 ms against L/R <= 23 us: RK4's current blows up
+        try:             # the compiled ticker runs into inf; the pure-Python stepper (no C
+            old = _replay(stage, p, U, Method.RK4, 8)   # compiler) overflows in math
+        except OverflowError:
+            return
         assert not np.all(np.isfinite(old)) or np.max(np.abs(old[:, 0])) > 1e3
 
 
