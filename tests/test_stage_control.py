@@ -118,9 +118,9 @@ def test_compiled_default_stepper_agrees_with_the_python_stepper(smooth, case):
 
 
 def test_without_a_compiler_the_runner_warns_and_uses_the_python_stepper(smooth, monkeypatch):
-    import stages.sim
+    import stages.plant
     from bondgraph.stepper import Stepper
-    monkeypatch.setattr(stages.sim, "compiler_available", lambda: False)
+    monkeypatch.setattr(stages.plant, "compiler_available", lambda: False)
     with pytest.warns(CodegenWarning, match="no C compiler"):
         st = make_plant_stepper(smooth, 1e-3, 8, CALIBRATED)
     assert isinstance(st, Stepper)
