@@ -152,7 +152,7 @@ def _plot(log: Path, cpm: float, out: Path, title: str) -> Path:
     ax[0].set_title(title)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
+    fig.savefig(out, dpi=150)
     plt.close(fig)
     return out
 

@@ -276,6 +276,6 @@ def _plot(runs: dict[str, SupervisedRun], wall: Wall, path: Path, title: str) ->
     ax[1].legend(fontsize=7)
     ax[0].set_title(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    fig.savefig(path, dpi=150)
     plt.close(fig)
     return path
