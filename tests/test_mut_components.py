@@ -511,7 +511,7 @@ def test_lossy_gear_parameters_and_its_bearing_input() -> None:
     got = {p.name: (p.value, p.unit, p.description, p.minimum, p.exclusive_minimum)
            for p in s.parameters if p.name.startswith("gear.")}
     assert got["gear.ratio"] == (5.0, "1", "gear ratio w_a/w_b", 0.0, True)
-    assert got["gear.eta_ab"] == (0.8, "1", "mesh efficiency driven from flange_a", None, False)
+    assert got["gear.eta_ab"] == (0.8, "1", "mesh efficiency driven from flange_a", 0.0, True)
     assert got["gear.eta_ba"] == (0.6, "1", "mesh efficiency back-driven from flange_b (<= 0: "
                                             "locking)", None, False)
     assert got["gear.power_reg"] == (1e-6, "W", "width of the smooth power-direction switch",
@@ -611,3 +611,27 @@ def test_rotational_gap_reports_tau_and_its_alias_f() -> None:
     assert np.array_equal(res["gap.f"], res["gap.tau"])
     assert np.allclose(res["gap.w_rel"], res["body.w"], rtol=0, atol=1e-15)
 
+
+
+@pytest.mark.parametrize("name, value, bound", [
+    ("gear.eta_ab", 1.5, "must be <= 1.0"), ("gear.eta_ab", 0.0, "must be > 0.0"),
+    ("gear.eta_ba", 1.2, "must be <= 1.0")])
+def test_a_gear_efficiency_override_above_one_is_refused_at_simulate_time(
+        name: str, value: float, bound: str) -> None:
+    """An efficiency above 1 would create energy (the construction check only sees the value
+    given to the component; the parameter's range is checked again for every override)."""
+    with pytest.raises(ParameterError, match=re.escape(f"parameter '{name}': value {value} [1] "
+                                                       f"{bound}")):
+        simulate(_gear(), (0.0, 0.01), inputs={"tau_a": 1.0, "tau_b": 0.0},
+                 params={name: value})
+
+
+@pytest.mark.parametrize("name, value, bound", [
+    ("screw.eta_drive", 1.3, "must be <= 1.0"), ("screw.eta_drive", -0.1, "must be > 0.0"),
+    ("screw.eta_back", 1.1, "must be <= 1.0")])
+def test_a_lead_screw_efficiency_override_above_one_is_refused_at_simulate_time(
+        name: str, value: float, bound: str) -> None:
+    s = screw_model(lead=2e-3)
+    with pytest.raises(ParameterError, match=re.escape(f"parameter '{name}': value {value} [1] "
+                                                       f"{bound}")):
+        simulate(s, (0.0, 0.01), inputs={n: 0.0 for n in s.input_names}, params={name: value})

@@ -133,10 +133,12 @@ class LossyGear(Component):
         q = ctx.qual(self)
         ratio = ctx.param(self, "ratio", self.ratio, "1", "gear ratio w_a/w_b", **POSITIVE)
         params = {
+            # (0, 1] and <= 1 also for overrides at simulate time: above 1 it creates energy
             "eta_ab": ctx.param(self, "eta_ab", self.eta_ab, "1",
-                                "mesh efficiency driven from flange_a"),
+                                "mesh efficiency driven from flange_a", maximum=1.0, **POSITIVE),
             "eta_ba": ctx.param(self, "eta_ba", self.eta_ba, "1",
-                                "mesh efficiency back-driven from flange_b (<= 0: locking)"),
+                                "mesh efficiency back-driven from flange_b (<= 0: locking)",
+                                maximum=1.0),
             "power_reg": ctx.param(self, "power_reg", self.power_reg, "W",
                                    "width of the smooth power-direction switch", **POSITIVE),
         }

@@ -41,7 +41,7 @@ import sympy
 from ..elements import TF
 from ..errors import ParameterError
 from ..symbols import Parameter
-from .base import BuildContext, Component, Domain, check_value
+from .base import POSITIVE, BuildContext, Component, Domain, check_value
 
 __all__ = ["LossyLeadScrew", "thread_efficiencies", "directional_efficiency"]
 
@@ -174,10 +174,12 @@ class LossyLeadScrew(Component):
             ratio = rs.symbol * sympy.tan(lam.symbol)
             uses = (rs, lam)
         params = {
+            # (0, 1] and <= 1 also for overrides at simulate time: above 1 it creates energy
             "eta_drive": ctx.param(self, "eta_drive", self.eta_drive, "1",
-                                   "efficiency driven from the shaft"),
+                                   "efficiency driven from the shaft", maximum=1.0, **POSITIVE),
             "eta_back": ctx.param(self, "eta_back", self.eta_back, "1",
-                                  "efficiency back-driven from the nut (<= 0: self-locking)"),
+                                  "efficiency back-driven from the nut (<= 0: self-locking)",
+                                  maximum=1.0),
             "power_reg": ctx.param(self, "power_reg", self.power_reg, "W",
                                    "width of the regularised power-direction switch"),
         }
