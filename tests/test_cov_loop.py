@@ -17,6 +17,8 @@ from stages.runtime.backends.sim import SimConfig, sim_backend
 from stages.runtime.loop import make_safe
 from stages.runtime.safety import SafeAction
 
+from test_cov_beaglebone import StuckHigh  # the same failed INA line (tests/ is on sys.path)
+
 PWM = "sys/class/pwm/pwmchip4/pwm0"
 
 
@@ -48,19 +50,6 @@ def test_controller_map_errors(controllers: dict, message: str) -> None:
             run_loop(be, controllers, lambda t: 0.0, LoopConfig(duration=0.01))
     finally:
         be.close()
-
-
-class StuckHigh:
-    """An INA line whose driver transistor failed: it reads 1 whatever is written."""
-
-    def get(self) -> int:
-        return 1
-
-    def set(self, value: int) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
 
 
 def test_safe_state_falls_back_to_coasting_then_reports_failure(tmp_path: Path) -> None:
