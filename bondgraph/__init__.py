@@ -17,10 +17,10 @@ Examples
 
 from __future__ import annotations
 
-import importlib
 import types
 from typing import TYPE_CHECKING, Any
 
+from ._lazy import lazy_attributes
 from ._version import __version__
 
 # public name -> the submodule that defines it
@@ -67,24 +67,7 @@ if TYPE_CHECKING:  # pragma: no cover - what the names are, for type checkers
     from .units import Q
 
 
-def __getattr__(name: str) -> Any:
-    where = _WHERE.get(name)
-    if where is None:
-        if name.startswith("__"):
-            raise AttributeError(f"module 'bondgraph' has no attribute {name!r}")
-        try:  # a submodule, as after the eager imports of old (bondgraph.components ...)
-            return importlib.import_module(f".{name}", __name__)
-        except ModuleNotFoundError as exc:
-            if exc.name != f"{__name__}.{name}":
-                raise
-            raise AttributeError(f"module 'bondgraph' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(f".{where}", __name__), name)
-    globals()[name] = value  # resolved once; later lookups are plain attribute reads
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_WHERE))
+__getattr__, __dir__ = lazy_attributes(__name__, _WHERE, globals())
 
 
 class _Package(types.ModuleType):

@@ -21,9 +21,9 @@ stages.model`` does not import the runner, the studies or the controllers.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from bondgraph._lazy import lazy_attributes
 from bondgraph._version import __version__
 
 # public name -> the submodule that defines it
@@ -68,21 +68,4 @@ if TYPE_CHECKING:  # pragma: no cover - what the names are, for type checkers
     from .study import ClosedLoopStudy, closed_loop_study
 
 
-def __getattr__(name: str) -> Any:
-    where = _WHERE.get(name)
-    if where is None:
-        if name.startswith("__"):
-            raise AttributeError(f"module 'stages' has no attribute {name!r}")
-        try:  # a submodule (stages.identify, stages.cli ...), as after an explicit import
-            return importlib.import_module(f".{name}", __name__)
-        except ModuleNotFoundError as exc:
-            if exc.name != f"{__name__}.{name}":
-                raise
-            raise AttributeError(f"module 'stages' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(f".{where}", __name__), name)
-    globals()[name] = value  # resolved once; later lookups are plain attribute reads
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_WHERE))
+__getattr__, __dir__ = lazy_attributes(__name__, _WHERE, globals())
